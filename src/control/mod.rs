@@ -1,0 +1,12 @@
+//! Control: references (eqs. 16-19), the PI sliding surface (eqs. 22-31) and the control laws
+//! (eqs. 32-38).
+
+pub mod law;
+pub mod poles;
+pub mod reference;
+pub mod surface;
+
+pub use law::{AnyLaw, ControlLaw, LawInput, SignLaw, Switching, SwitchingGainLaw};
+pub use poles::PoleSpec;
+pub use reference::{RefPoint, ReferenceKind, ReferenceSpec};
+pub use surface::{design_surface, CanonicalRoute, SlidingSurface};

@@ -1,0 +1,166 @@
+//! The library's one error type.
+//!
+//! Every variant carries the values that went wrong, so a message can name the field, the value
+//! and what is allowed without the caller having to reconstruct it.
+
+use thiserror::Error;
+
+/// Everything that can go wrong in flexlink's library.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A parameter is outside its allowed range.
+    #[error("invalid value for `{field}`: {value} ({allowed})")]
+    InvalidParameter {
+        /// Dotted path of the field, e.g. `arm.length`.
+        field: String,
+        /// The value as given, formatted.
+        value: String,
+        /// What is allowed, in words.
+        allowed: String,
+    },
+
+    /// Two quantities that must agree in size do not.
+    #[error("`{field}` has {found} entries, expected {expected} ({why})")]
+    DimensionMismatch {
+        /// The field with the wrong length.
+        field: String,
+        /// Expected number of entries.
+        expected: usize,
+        /// Number of entries found.
+        found: usize,
+        /// Where the expected number comes from.
+        why: String,
+    },
+
+    /// A scenario file could not be read or parsed.
+    #[error("{path}: {message}")]
+    Scenario {
+        /// The file, or `<built-in>`.
+        path: String,
+        /// Location (line:column) and description.
+        message: String,
+    },
+
+    /// The pair (A, B) is not controllable to working precision.
+    #[error(
+        "the model is not controllable: controllability rank {rank} of {n} \
+         (smallest relative singular value {smallest_sv:.3e} below tolerance {tolerance:.1e})"
+    )]
+    NotControllable {
+        /// Numerical rank of the controllability matrix.
+        rank: usize,
+        /// Number of states.
+        n: usize,
+        /// Smallest singular value divided by the largest.
+        smallest_sv: f64,
+        /// Tolerance used for the rank decision.
+        tolerance: f64,
+    },
+
+    /// A transform or a linear system is too ill-conditioned to be computed reliably.
+    #[error("{what} is too ill-conditioned: condition number {condition:.3e} exceeds the limit {limit:.1e} ({consequence})")]
+    IllConditioned {
+        /// What was being computed.
+        what: String,
+        /// Its 2-norm condition number.
+        condition: f64,
+        /// The limit in force.
+        limit: f64,
+        /// What this means for the user.
+        consequence: String,
+    },
+
+    /// Pole placement did not achieve the requested poles to tolerance.
+    #[error("pole placement missed the requested poles: largest relative error {error:.3e} exceeds {tolerance:.1e}")]
+    PlacementFailed {
+        /// Largest relative pole error achieved.
+        error: f64,
+        /// Tolerance.
+        tolerance: f64,
+    },
+
+    /// A numerical routine failed (singular matrix, no convergence, ...).
+    #[error("numerical failure in {routine}: {detail}")]
+    Numerical {
+        /// The routine that failed.
+        routine: String,
+        /// What happened.
+        detail: String,
+    },
+
+    /// Input/output failure, with the path involved.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path being read or written.
+        path: String,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// The run was interrupted (Ctrl-C) before it completed.
+    #[error("interrupted: {completed}")]
+    Interrupted {
+        /// What was completed and kept.
+        completed: String,
+    },
+
+    /// Output formatting failed (CSV, JSON, plot).
+    #[error("could not write {what}: {detail}")]
+    Output {
+        /// What was being written.
+        what: String,
+        /// Why it failed.
+        detail: String,
+    },
+}
+
+/// Shorthand for results with [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    /// Builds an [`Error::InvalidParameter`].
+    pub fn invalid(field: impl Into<String>, value: impl ToString, allowed: impl Into<String>) -> Self {
+        Error::InvalidParameter {
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
+    }
+
+    /// Builds an [`Error::Io`] for `path`.
+    pub fn io(path: impl AsRef<std::path::Path>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.as_ref().display().to_string(),
+            source,
+        }
+    }
+}
+
+/// Checks that `value` is finite and strictly positive.
+pub(crate) fn require_positive(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(field, value, "must be finite and > 0"))
+    }
+}
+
+/// Checks that `value` is finite and not negative.
+pub(crate) fn require_non_negative(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(field, value, "must be finite and >= 0"))
+    }
+}
+
+/// Checks that `value` lies in the open interval (0, 1].
+pub(crate) fn require_fraction(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 && value <= 1.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(field, value, "must be in (0, 1]"))
+    }
+}

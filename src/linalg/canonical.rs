@@ -1,0 +1,96 @@
+//! The controllable canonical form of eq. 20 (python-control's `reachable_form`).
+
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+use super::poly::char_poly;
+
+/// The transformation `x = P X` to controllable canonical form (eqs. 20-21).
+///
+/// In canonical coordinates `A = P^-1 A0 P` is the companion matrix whose last row is
+/// `[-a_0, ..., -a_(n-1)]` and `B = P^-1 b = e_n`.
+///
+/// The columns of P are built by the recursion of eq. 20, `P_n = b`,
+/// `P_(n-i) = A0 P_(n-i+1) + a_(n-i) b`; they span scales from `|b|` to `|A0|^(n-1) |b|`, so P is
+/// badly conditioned for a flexible arm (NOTES.md item 6: about 2e8 for two modes, six orders of
+/// magnitude more per added mode). [`condition`](Self::condition) reports it; callers decide
+/// whether quantities computed through `P^-1` can be trusted.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReachableForm {
+    /// Coefficients `[a_0, ..., a_(n-1)]` of `det(sI - A0)`.
+    pub coefficients: Vec<f64>,
+    /// The transition matrix P of eq. 20.
+    #[serde(skip)]
+    pub p: DMatrix<f64>,
+    /// Its inverse, if P is numerically invertible.
+    #[serde(skip)]
+    pub p_inv: Option<DMatrix<f64>>,
+    /// 2-norm condition number of P.
+    pub condition: f64,
+}
+
+/// Computes the canonical transformation of eq. 20 for (A0, b).
+pub fn reachable_form(a: &DMatrix<f64>, b: &DVector<f64>) -> ReachableForm {
+    let n = a.nrows();
+    let coefficients = char_poly(a);
+    let mut p = DMatrix::zeros(n, n);
+    if n > 0 {
+        p.set_column(n - 1, b);
+        for i in 1..n {
+            let next = a * p.column(n - i) + b * coefficients[n - i];
+            p.set_column(n - 1 - i, &next);
+        }
+    }
+    let condition = super::condition_number(&p);
+    let p_inv = if condition.is_finite() {
+        p.clone().try_inverse()
+    } else {
+        None
+    };
+    ReachableForm {
+        coefficients,
+        p,
+        p_inv,
+        condition,
+    }
+}
+
+impl ReachableForm {
+    /// The companion matrix of the coefficients (the A of eq. 21).
+    pub fn companion(&self) -> DMatrix<f64> {
+        let n = self.coefficients.len();
+        DMatrix::from_fn(n, n, |i, j| {
+            if i + 1 == j {
+                1.0
+            } else if i == n - 1 {
+                -self.coefficients[j]
+            } else {
+                0.0
+            }
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn a_well_conditioned_system_maps_to_its_companion_form() {
+        // A mass-spring-damper pair with distinct poles; small enough that P is well conditioned.
+        let a = DMatrix::from_row_slice(
+            3,
+            3,
+            &[0.0, 1.0, 0.0, -2.0, -0.5, 1.0, 0.3, 0.0, -1.5],
+        );
+        let b = DVector::from_column_slice(&[0.0, 1.0, 0.5]);
+        let f = reachable_form(&a, &b);
+        let pinv = f.p_inv.clone().unwrap();
+        let ac = &pinv * &a * &f.p;
+        assert!((ac - f.companion()).abs().max() < 1e-12);
+        let bc = &pinv * &b;
+        assert_relative_eq!(bc[2], 1.0, max_relative = 1e-13);
+        assert!(bc[0].abs() < 1e-13 && bc[1].abs() < 1e-13);
+    }
+}

@@ -1,0 +1,109 @@
+//! Continuous-time single-input state-space models.
+
+use nalgebra::{Complex, DMatrix, DVector};
+
+use crate::error::{Error, Result};
+
+/// A single-input linear model `x' = A x + b u`, `y = C x` (eq. 14).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateSpace {
+    /// State matrix A, n x n.
+    pub a: DMatrix<f64>,
+    /// Input vector b, n.
+    pub b: DVector<f64>,
+    /// Output matrix C, p x n.
+    pub c: DMatrix<f64>,
+}
+
+impl StateSpace {
+    /// Builds a model, checking that the dimensions agree and every entry is finite.
+    pub fn new(a: DMatrix<f64>, b: DVector<f64>, c: DMatrix<f64>) -> Result<Self> {
+        let n = a.nrows();
+        if a.ncols() != n {
+            return Err(Error::DimensionMismatch {
+                field: "A".into(),
+                expected: n,
+                found: a.ncols(),
+                why: "A must be square".into(),
+            });
+        }
+        if b.len() != n || c.ncols() != n {
+            return Err(Error::DimensionMismatch {
+                field: if b.len() != n { "b" } else { "C" }.into(),
+                expected: n,
+                found: if b.len() != n { b.len() } else { c.ncols() },
+                why: "must match the number of states".into(),
+            });
+        }
+        if a.iter().chain(b.iter()).chain(c.iter()).any(|v| !v.is_finite()) {
+            return Err(Error::Numerical {
+                routine: "StateSpace::new".into(),
+                detail: "the model has non-finite entries".into(),
+            });
+        }
+        Ok(Self { a, b, c })
+    }
+
+    /// Number of states n.
+    pub fn n_states(&self) -> usize {
+        self.a.nrows()
+    }
+
+    /// Poles: the eigenvalues of A, sorted by real part then imaginary part.
+    pub fn poles(&self) -> Vec<Complex<f64>> {
+        eigenvalues(&self.a)
+    }
+}
+
+/// Eigenvalues of a real square matrix (real Schur form), sorted by real then imaginary part.
+///
+/// The matrix is balanced first ([`balance`]), as LAPACK's `geev` does: the arm's matrices mix
+/// entries from 1e-1 to 1e5, and without balancing the computed eigenvalues of a closed loop lose
+/// about three digits.
+pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<Complex<f64>> {
+    let mut ev: Vec<Complex<f64>> = balance(a).complex_eigenvalues().iter().copied().collect();
+    ev.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
+    ev
+}
+
+/// Diagonal similarity `D^-1 A D` with D a power-of-two scaling that makes the norms of each row
+/// and column comparable (Parlett and Reinsch, 1969; LAPACK `gebal` without permutation).
+/// Powers of two make the scaling exact, so the eigenvalues are unchanged.
+pub fn balance(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = a.nrows();
+    let mut m = a.clone();
+    let radix = 2.0_f64;
+    for _sweep in 0..100 {
+        let mut converged = true;
+        for i in 0..n {
+            let c: f64 = (0..n).filter(|&j| j != i).map(|j| m[(j, i)].abs()).sum();
+            let r: f64 = (0..n).filter(|&j| j != i).map(|j| m[(i, j)].abs()).sum();
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let (mut f, mut cc, total) = (1.0, c, c + r);
+            let g = r / radix;
+            while cc < g {
+                f *= radix;
+                cc *= radix * radix;
+            }
+            let g = r * radix;
+            while cc > g {
+                f /= radix;
+                cc /= radix * radix;
+            }
+            // Accept only if the scaled row plus column norms shrink noticeably.
+            if (c * f + r / f) < 0.95 * total {
+                converged = false;
+                for j in 0..n {
+                    m[(i, j)] /= f;
+                    m[(j, i)] *= f;
+                }
+            }
+        }
+        if converged {
+            break;
+        }
+    }
+    m
+}

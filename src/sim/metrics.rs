@@ -1,0 +1,1439 @@
+//! Performance metrics of one sampled closed-loop run: tracking, vibration, control effort,
+//! chattering and sliding.
+//!
+//! # Conventions
+//!
+//! The run is sampled at `t_k = k h`, `k = 0, ..., N-1`, with the uniform step `h`
+//! ([`Signals::step`]). The sampled-data loop holds the control `u_k` over `[t_k, t_k + h)`, so
+//! each sample stands for an interval of length `h` and
+//!
+//! - integrals are rectangle (zero-order-hold) sums `h Σ_{k=0}^{N-1} x_k`: exact for the held
+//!   input `u`, and the rule consistent with what the loop sees for the other signals;
+//! - the duration of the run is `D = N h` (the last sample also holds for `h`); rates are counts
+//!   or sums divided by `D`;
+//! - RMS values are `sqrt((1/N) Σ x_k²)`;
+//! - times from threshold crossings (rise and settling time) use the piecewise-linear
+//!   interpolant of the samples, so they are not quantised to the step.
+//!
+//! # Undefined metrics
+//!
+//! Every metric is an `Option<f64>`; `None` (JSON `null`) means undefined, and no field is ever
+//! NaN or infinite. A metric is `None` when
+//! - the run is empty (`N = 0`: every metric is `None`; this is not an error);
+//! - any sample it reads is non-finite (NaN or ±∞): each metric's documentation says which
+//!   samples it reads, and the other metrics are still computed;
+//! - its own condition fails (documented per field, e.g. a zero target for the rise time);
+//! - its value would overflow to ±∞.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Segment length of the Welch estimate behind
+/// [`Metrics::high_frequency_power_fraction`] (a power of two).
+pub const WELCH_SEGMENT_LEN: usize = 4096;
+
+/// Inputs to the metrics: uniformly sampled signals of one closed-loop run.
+///
+/// All slices have one entry per sample `t_k = k h`, `k = 0, ..., N-1`.
+#[derive(Debug, Clone, Copy)]
+pub struct Signals<'a> {
+    /// Sampling step `h`, s; finite and > 0.
+    pub step: f64,
+    /// Hub angle `θ_k`, rad.
+    pub theta: &'a [f64],
+    /// Reference hub angle `θ_ref,k`, rad.
+    pub theta_ref: &'a [f64],
+    /// Tip deflection relative to the rigid body, `d_k = Y_end - L θ_k`, m.
+    pub deflection: &'a [f64],
+    /// Control voltage `u_k`, V, held over `[t_k, t_k + h)`.
+    pub u: &'a [f64],
+    /// Sliding variable `s_k`.
+    pub s: &'a [f64],
+}
+
+impl Signals<'_> {
+    /// Number of samples `N` (the length of [`Signals::theta`]).
+    pub fn len(&self) -> usize {
+        self.theta.len()
+    }
+
+    /// Whether the run has no samples.
+    pub fn is_empty(&self) -> bool {
+        self.theta.is_empty()
+    }
+
+    /// Checks that the step is finite and > 0 and that every signal has as many samples as
+    /// `theta` ([`Error::InvalidParameter`] for `signals.step`, [`Error::DimensionMismatch`]
+    /// naming the first signal, in declaration order, whose length differs).
+    pub fn validate(&self) -> Result<()> {
+        if !(self.step.is_finite() && self.step > 0.0) {
+            return Err(Error::invalid(
+                "signals.step",
+                self.step,
+                "must be finite and > 0",
+            ));
+        }
+        let expected = self.theta.len();
+        let others = [
+            ("signals.theta_ref", self.theta_ref.len()),
+            ("signals.deflection", self.deflection.len()),
+            ("signals.u", self.u.len()),
+            ("signals.s", self.s.len()),
+        ];
+        for (field, found) in others {
+            if found != expected {
+                return Err(Error::DimensionMismatch {
+                    field: field.to_string(),
+                    expected,
+                    found,
+                    why: "every signal has one entry per sample, as many as `signals.theta`"
+                        .to_string(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Settings of the metrics, with documented defaults.
+///
+/// Missing fields take their default when deserialised; unknown fields are rejected.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricSettings {
+    /// Final reference value `θ_c` used by the rise time, settling time and overshoot, rad.
+    /// The caller sets it; the default 0.0 leaves those three metrics undefined (`None`).
+    /// Must be finite.
+    pub target: f64,
+    /// Time after which the reference is considered settled, s: the residual vibration is
+    /// measured over the samples with `t_k >= reference_settled_at`. Default 0.0 (the whole
+    /// run). Must be finite.
+    pub reference_settled_at: f64,
+    /// Relative half-width of the settling band, as a fraction of `|θ_c|`. Default 0.02 (2 %).
+    /// Must be finite and > 0.
+    pub settling_band: f64,
+    /// Cutoff frequency above which control power counts as chattering, Hz. Default 50 Hz.
+    /// Must be finite and > 0.
+    pub chattering_cutoff_hz: f64,
+    /// The loop counts as sliding at a sample when `|s_k| <= sliding_band`. Default 1e-3.
+    /// Must be finite and > 0.
+    pub sliding_band: f64,
+}
+
+impl Default for MetricSettings {
+    fn default() -> Self {
+        Self {
+            target: 0.0,
+            reference_settled_at: 0.0,
+            settling_band: 0.02,
+            chattering_cutoff_hz: 50.0,
+            sliding_band: 1e-3,
+        }
+    }
+}
+
+impl MetricSettings {
+    /// Checks every field ([`Error::InvalidParameter`] naming `metrics.<field>`): `target` and
+    /// `reference_settled_at` finite; `settling_band`, `chattering_cutoff_hz` and
+    /// `sliding_band` finite and > 0.
+    pub fn validate(&self) -> Result<()> {
+        for (field, value) in [
+            ("metrics.target", self.target),
+            ("metrics.reference_settled_at", self.reference_settled_at),
+        ] {
+            if !value.is_finite() {
+                return Err(Error::invalid(field, value, "must be finite"));
+            }
+        }
+        for (field, value) in [
+            ("metrics.settling_band", self.settling_band),
+            ("metrics.chattering_cutoff_hz", self.chattering_cutoff_hz),
+            ("metrics.sliding_band", self.sliding_band),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(Error::invalid(field, value, "must be finite and > 0"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// All metrics of one run.
+///
+/// Notation: `N` samples at `t_k = k h`, duration `D = N h`, tracking error
+/// `e_k = θ_ref,k - θ_k`, target `θ_c` ([`MetricSettings::target`]). Undefined metrics are
+/// `None` (JSON `null`), never NaN; see the [module documentation](self) for when.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct Metrics {
+    // ----- tracking -----
+    /// Tracking error at the last sample, `e_{N-1}`, rad. Reads only the last sample.
+    pub final_error: Option<f64>,
+    /// Largest tracking error, `max_k |e_k|`, rad. Reads every `θ`, `θ_ref`.
+    pub max_abs_error: Option<f64>,
+    /// Integral of the absolute error by the rectangle (zero-order-hold) rule,
+    /// `IAE = h Σ_{k=0}^{N-1} |e_k|`, rad·s. Reads every `θ`, `θ_ref`.
+    pub iae: Option<f64>,
+    /// Integral of the squared error by the rectangle rule, `ISE = h Σ_{k=0}^{N-1} e_k²`,
+    /// rad²·s. Reads every `θ`, `θ_ref`.
+    pub ise: Option<f64>,
+    /// 10 %-90 % rise time `t_90 - t_10`, s, where `t_p` is the first time at which the
+    /// piecewise-linear interpolant of `θ` reaches `p θ_c` (i.e. `θ/θ_c >= p`, so negative
+    /// targets work alike): with `k` the first sample having `θ_k/θ_c >= p`, `t_p = 0` if
+    /// `k = 0`, else `t_p = t_{k-1} + h (p θ_c - θ_{k-1}) / (θ_k - θ_{k-1})`.
+    /// `None` if `θ_c = 0` or no sample reaches 90 %. Reads every `θ`.
+    pub rise_time: Option<f64>,
+    /// Settling time, s: the first time after which the piecewise-linear interpolant of `θ`
+    /// stays within the band `|θ - θ_c| <= settling_band · |θ_c|` up to the last sample.
+    /// With `j` the last sample outside the band, it is `t_j` plus the linearly interpolated
+    /// time at which the segment `[t_j, t_{j+1}]` enters the band; it is `0` if no sample is
+    /// outside. `None` if `θ_c = 0` or the last sample is outside the band (the run never
+    /// settles). Reads every `θ`.
+    pub settling_time: Option<f64>,
+    /// Percent overshoot, `100 · max(0, max_k θ_k/θ_c - 1)`: for `θ_c > 0` this is
+    /// `100 · max(0, (max_k θ_k - θ_c)/θ_c)`, for `θ_c < 0` the peak is the most negative
+    /// sample. `None` if `θ_c = 0`. Reads every `θ`.
+    pub overshoot: Option<f64>,
+
+    // ----- vibration -----
+    /// Largest tip deflection, `max_k |d_k|`, m. Reads every `d`.
+    pub max_abs_deflection: Option<f64>,
+    /// RMS tip deflection, `sqrt((1/N) Σ_k d_k²)`, m. Reads every `d`.
+    pub rms_deflection: Option<f64>,
+    /// Residual vibration: RMS of `d_k` over the samples with
+    /// `t_k = k h >= reference_settled_at`, m. `None` if there is no such sample. Reads only
+    /// those samples.
+    pub residual_rms_deflection: Option<f64>,
+
+    // ----- control -----
+    /// Largest control, `max_k |u_k|`, V. Reads every `u`.
+    pub max_abs_u: Option<f64>,
+    /// RMS control, `sqrt((1/N) Σ_k u_k²)`, V. Reads every `u`.
+    pub rms_u: Option<f64>,
+    /// Control energy `∫_0^D u(t)² dt = h Σ_{k=0}^{N-1} u_k²`, V²·s (exact for the held
+    /// input). Reads every `u`.
+    pub control_energy: Option<f64>,
+
+    // ----- chattering -----
+    /// Total variation of the control per unit time,
+    /// `(Σ_{k=0}^{N-2} |u_{k+1} - u_k|) / D`, V/s (see [`total_variation`]). Reads every `u`.
+    pub total_variation_rate: Option<f64>,
+    /// Sign changes of the sliding variable per unit time, [`sign_changes`]`(s) / D`, 1/s:
+    /// the number of `k` with `s_k` and `s_{k+1}` both nonzero and of opposite sign, divided
+    /// by `D`. Reads every `s`.
+    pub sign_change_rate: Option<f64>,
+    /// Fraction (0 to 1) of the power of `u - ū` (`ū` the mean of `u` over the run) at
+    /// frequencies strictly above [`MetricSettings::chattering_cutoff_hz`], from a Welch
+    /// estimate of its spectrum:
+    /// - segments of `L = min(N, 4096)` samples ([`WELCH_SEGMENT_LEN`]) starting at
+    ///   `0, L/2, L, ...` (50 % overlap) while they fit, plus one segment ending at the last
+    ///   sample if those do not reach it, so that every sample is used;
+    /// - each segment multiplied by the periodic Hann window `w_j = (1 - cos(2π j/L))/2`,
+    ///   zero-padded to `M`, the smallest power of two `>= L`, and transformed by a radix-2
+    ///   FFT, `X_m = Σ_j w_j x_j e^{-2πi jm/M}`;
+    /// - bin `m` has frequency `|f_m| = min(m, M-m) / (M h)`; the fraction is
+    ///   `Σ_segments Σ_{m: |f_m| > f_c} |X_m|² / Σ_segments Σ_m |X_m|²`.
+    ///
+    /// The frequency resolution is `1/(M h)`. `None` if `u` is constant (zero power), if
+    /// `N < 2`, or if the Nyquist frequency `1/(2h)` is below the cutoff. Reads every `u`.
+    pub high_frequency_power_fraction: Option<f64>,
+
+    // ----- sliding -----
+    /// Fraction (0 to 1) of the samples with `|s_k| <= sliding_band`. Reads every `s`.
+    pub sliding_fraction: Option<f64>,
+}
+
+impl Metrics {
+    /// Replaces any non-finite value by `None` (a last guard; the computations avoid them).
+    fn sanitized(mut self) -> Self {
+        for field in [
+            &mut self.final_error,
+            &mut self.max_abs_error,
+            &mut self.iae,
+            &mut self.ise,
+            &mut self.rise_time,
+            &mut self.settling_time,
+            &mut self.overshoot,
+            &mut self.max_abs_deflection,
+            &mut self.rms_deflection,
+            &mut self.residual_rms_deflection,
+            &mut self.max_abs_u,
+            &mut self.rms_u,
+            &mut self.control_energy,
+            &mut self.total_variation_rate,
+            &mut self.sign_change_rate,
+            &mut self.high_frequency_power_fraction,
+            &mut self.sliding_fraction,
+        ] {
+            *field = field.filter(|x| x.is_finite());
+        }
+        self
+    }
+}
+
+/// Computes all [`Metrics`] of one run.
+///
+/// Errors: [`Error::InvalidParameter`] for a step that is not finite and > 0 or an invalid
+/// setting (see [`MetricSettings::validate`]), [`Error::DimensionMismatch`] if a signal's
+/// length differs from that of `theta`. An empty run is not an error: every metric is `None`.
+/// Non-finite samples are not an error either: the metrics reading them are `None`.
+pub fn compute(signals: &Signals, settings: &MetricSettings) -> Result<Metrics> {
+    settings.validate()?;
+    signals.validate()?;
+    let n = signals.len();
+    if n == 0 {
+        return Ok(Metrics::default());
+    }
+    let h = signals.step;
+    let duration = n as f64 * h;
+    let theta = signals.theta;
+    let theta_ref = signals.theta_ref;
+
+    let mut m = Metrics {
+        final_error: finite(theta_ref[n - 1] - theta[n - 1]),
+        ..Metrics::default()
+    };
+
+    // Tracking error.
+    let errors_finite = theta
+        .iter()
+        .zip(theta_ref)
+        .all(|(&y, &r)| (r - y).is_finite());
+    if errors_finite {
+        let abs = || theta.iter().zip(theta_ref).map(|(&y, &r)| (r - y).abs());
+        m.max_abs_error = Some(abs().fold(0.0, f64::max));
+        m.iae = finite(h * sum(abs()));
+        m.ise = finite(h * sum(abs().map(|e| e * e)));
+    }
+
+    // Step-response characteristics.
+    let target = settings.target;
+    if target != 0.0 && all_finite(theta) {
+        m.rise_time = rise_time(theta, h, target);
+        m.settling_time = settling_time(theta, h, target, settings.settling_band);
+        m.overshoot = overshoot(theta, target);
+    }
+
+    // Vibration.
+    let d = signals.deflection;
+    if all_finite(d) {
+        m.max_abs_deflection = Some(max_abs(d));
+        m.rms_deflection = finite(rms(d));
+    }
+    let first_settled = (0..n).find(|&k| k as f64 * h >= settings.reference_settled_at);
+    if let Some(k0) = first_settled {
+        let residual = &d[k0..];
+        if all_finite(residual) {
+            m.residual_rms_deflection = finite(rms(residual));
+        }
+    }
+
+    // Control effort and chattering of the control.
+    let u = signals.u;
+    if all_finite(u) {
+        m.max_abs_u = Some(max_abs(u));
+        m.rms_u = finite(rms(u));
+        m.control_energy = finite(h * sum(u.iter().map(|&x| x * x)));
+        m.total_variation_rate = finite(total_variation(u) / duration);
+        m.high_frequency_power_fraction =
+            high_frequency_power_fraction(u, h, settings.chattering_cutoff_hz);
+    }
+
+    // Sliding variable.
+    let s = signals.s;
+    if all_finite(s) {
+        m.sign_change_rate = finite(sign_changes(s) as f64 / duration);
+        let sliding = s
+            .iter()
+            .filter(|x| x.abs() <= settings.sliding_band)
+            .count();
+        m.sliding_fraction = Some(sliding as f64 / n as f64);
+    }
+
+    Ok(m.sanitized())
+}
+
+/// Total variation of a sampled signal, `Σ_{k=0}^{N-2} |u_{k+1} - u_k|` (0 for fewer than two
+/// samples), in the units of `u`.
+///
+/// Non-finite samples make the result non-finite (NaN or ∞).
+pub fn total_variation(u: &[f64]) -> f64 {
+    sum(u.windows(2).map(|w| (w[1] - w[0]).abs()))
+}
+
+/// Number of sign changes of a sampled signal: the number of `k` in `0..N-1` with `s_k` and
+/// `s_{k+1}` both nonzero and of opposite sign.
+///
+/// A pair with a zero (either sign of zero) or a NaN does not count, so a crossing through an
+/// exact zero sample, `(+, 0, -)`, is not counted.
+pub fn sign_changes(s: &[f64]) -> usize {
+    s.windows(2)
+        .filter(|w| (w[0] > 0.0 && w[1] < 0.0) || (w[0] < 0.0 && w[1] > 0.0))
+        .count()
+}
+
+/// `Some(x)` if `x` is finite.
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+fn all_finite(x: &[f64]) -> bool {
+    x.iter().all(|v| v.is_finite())
+}
+
+fn max_abs(x: &[f64]) -> f64 {
+    x.iter().fold(0.0, |m: f64, v| m.max(v.abs()))
+}
+
+/// Compensated (Neumaier) sum.
+fn sum(values: impl Iterator<Item = f64>) -> f64 {
+    let mut total = 0.0_f64;
+    let mut compensation = 0.0_f64;
+    for v in values {
+        let t = total + v;
+        if total.abs() >= v.abs() {
+            compensation += (total - t) + v;
+        } else {
+            compensation += (v - t) + total;
+        }
+        total = t;
+    }
+    total + compensation
+}
+
+/// `sqrt((1/N) Σ x_k²)` of finite samples, scaled to avoid spurious overflow; NaN if empty.
+fn rms(x: &[f64]) -> f64 {
+    let scale = max_abs(x);
+    if x.is_empty() {
+        return f64::NAN;
+    }
+    if scale == 0.0 {
+        return 0.0;
+    }
+    let mean_square = sum(x.iter().map(|&v| (v / scale) * (v / scale))) / x.len() as f64;
+    scale * mean_square.sqrt()
+}
+
+/// First time the piecewise-linear interpolant of `theta` reaches `level` in the direction of
+/// `sign` (`sign · theta >= sign · level`).
+fn first_crossing(theta: &[f64], h: f64, level: f64, sign: f64) -> Option<f64> {
+    let k = theta.iter().position(|&y| sign * y >= sign * level)?;
+    if k == 0 {
+        return Some(0.0);
+    }
+    let (y0, y1) = (theta[k - 1], theta[k]);
+    let fraction = ((level - y0) / (y1 - y0)).clamp(0.0, 1.0);
+    finite(((k - 1) as f64 + fraction) * h)
+}
+
+fn rise_time(theta: &[f64], h: f64, target: f64) -> Option<f64> {
+    let sign = target.signum();
+    let t10 = first_crossing(theta, h, 0.1 * target, sign)?;
+    let t90 = first_crossing(theta, h, 0.9 * target, sign)?;
+    finite(t90 - t10)
+}
+
+fn settling_time(theta: &[f64], h: f64, target: f64, band: f64) -> Option<f64> {
+    let half_width = band * target.abs();
+    let Some(j) = theta.iter().rposition(|&y| (y - target).abs() > half_width) else {
+        return Some(0.0);
+    };
+    if j + 1 == theta.len() {
+        return None;
+    }
+    let (y0, y1) = (theta[j], theta[j + 1]);
+    let edge = target + half_width * (y0 - target).signum();
+    let fraction = ((edge - y0) / (y1 - y0)).clamp(0.0, 1.0);
+    finite((j as f64 + fraction) * h)
+}
+
+fn overshoot(theta: &[f64], target: f64) -> Option<f64> {
+    let peak = theta
+        .iter()
+        .map(|&y| y / target)
+        .fold(f64::NEG_INFINITY, f64::max);
+    finite(100.0 * (peak - 1.0).max(0.0))
+}
+
+/// Start indices of the Welch segments of length `len <= n`: hop `len/2`, plus a final
+/// segment ending at the last sample if the hop does not land there.
+fn segment_starts(n: usize, len: usize) -> Vec<usize> {
+    let hop = (len / 2).max(1);
+    let mut starts: Vec<usize> = (0..)
+        .map(|i| i * hop)
+        .take_while(|&start| start + len <= n)
+        .collect();
+    if let Some(&last) = starts.last() {
+        if last + len < n {
+            starts.push(n - len);
+        }
+    }
+    starts
+}
+
+/// See [`Metrics::high_frequency_power_fraction`].
+fn high_frequency_power_fraction(u: &[f64], h: f64, cutoff_hz: f64) -> Option<f64> {
+    let n = u.len();
+    if n < 2 || !all_finite(u) || 0.5 / h < cutoff_hz || u.iter().all(|&x| x == u[0]) {
+        return None;
+    }
+    // The fraction does not depend on the scale of u: work with u / max|u| in [-1, 1] so that
+    // no power can overflow.
+    let scale = max_abs(u);
+    let mean = sum(u.iter().map(|&x| x / scale)) / n as f64;
+
+    let len = n.min(WELCH_SEGMENT_LEN);
+    let size = len.next_power_of_two();
+    let window: Vec<f64> = (0..len)
+        .map(|j| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * j as f64 / len as f64).cos())
+        .collect();
+    // Bins m with min(m, M - m) >= first_above lie strictly above the cutoff.
+    let first_above = (0..=size / 2)
+        .find(|&m| m as f64 / (size as f64 * h) > cutoff_hz)
+        .unwrap_or(size / 2 + 1);
+
+    let fft = Fft::new(size);
+    let mut re = vec![0.0; size];
+    let mut im = vec![0.0; size];
+    let (mut above, mut below) = (0.0_f64, 0.0_f64);
+    // Two real segments share one complex FFT (one in the real part, one in the imaginary
+    // part). For real a, b and Z = DFT(a + ib): |Z_m|² + |Z_{M-m}|² = 2(|A_m|² + |B_m|²), and
+    // the set of bins above the cutoff is symmetric under m -> M - m, so summing |Z_m|² over
+    // a symmetric set of bins gives exactly the summed power of both segments there.
+    for pair in segment_starts(n, len).chunks(2) {
+        re.fill(0.0);
+        im.fill(0.0);
+        for (buffer, &start) in [&mut re, &mut im].into_iter().zip(pair) {
+            for ((b, &w), &x) in buffer.iter_mut().zip(&window).zip(&u[start..start + len]) {
+                *b = w * (x / scale - mean);
+            }
+        }
+        fft.forward(&mut re, &mut im);
+        for (m, (&r, &i)) in re.iter().zip(&im).enumerate() {
+            let power = r * r + i * i;
+            if m.min(size - m) >= first_above {
+                above += power;
+            } else {
+                below += power;
+            }
+        }
+    }
+    let total = above + below;
+    if total > 0.0 && total.is_finite() {
+        finite(above / total)
+    } else {
+        None
+    }
+}
+
+/// Iterative in-place radix-2 decimation-in-time FFT of one power-of-two size, with
+/// precomputed twiddle factors `e^{-2πi j/n}`, `j < n/2`.
+struct Fft {
+    size: usize,
+    cos: Vec<f64>,
+    sin: Vec<f64>,
+}
+
+impl Fft {
+    /// Plans an FFT of `size` points; `size` must be a power of two.
+    fn new(size: usize) -> Self {
+        debug_assert!(size.is_power_of_two());
+        let angle = |j: usize| -2.0 * std::f64::consts::PI * j as f64 / size as f64;
+        Self {
+            size,
+            cos: (0..size / 2).map(|j| angle(j).cos()).collect(),
+            sin: (0..size / 2).map(|j| angle(j).sin()).collect(),
+        }
+    }
+
+    /// Replaces `(re, im)` by its DFT `X_m = Σ_j x_j e^{-2πi jm/n}` (no scaling).
+    fn forward(&self, re: &mut [f64], im: &mut [f64]) {
+        let n = self.size;
+        debug_assert!(re.len() == n && im.len() == n);
+        if n <= 1 {
+            return;
+        }
+        let shift = usize::BITS - n.trailing_zeros();
+        for i in 0..n {
+            let j = i.reverse_bits() >> shift;
+            if j > i {
+                re.swap(i, j);
+                im.swap(i, j);
+            }
+        }
+        let mut len = 2;
+        while len <= n {
+            let half = len / 2;
+            let stride = n / len;
+            for start in (0..n).step_by(len) {
+                for k in 0..half {
+                    let (wr, wi) = (self.cos[k * stride], self.sin[k * stride]);
+                    let (a, b) = (start + k, start + k + half);
+                    let tr = re[b] * wr - im[b] * wi;
+                    let ti = re[b] * wi + im[b] * wr;
+                    re[b] = re[a] - tr;
+                    im[b] = im[a] - ti;
+                    re[a] += tr;
+                    im[a] += ti;
+                }
+            }
+            len *= 2;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::{assert_abs_diff_eq, assert_relative_eq};
+    use proptest::prelude::*;
+    use std::f64::consts::PI;
+
+    /// Owned signals of a test run.
+    #[derive(Clone)]
+    struct Run {
+        step: f64,
+        theta: Vec<f64>,
+        theta_ref: Vec<f64>,
+        deflection: Vec<f64>,
+        u: Vec<f64>,
+        s: Vec<f64>,
+    }
+
+    impl Run {
+        /// `n` samples of zeros.
+        fn zeros(step: f64, n: usize) -> Self {
+            Self {
+                step,
+                theta: vec![0.0; n],
+                theta_ref: vec![0.0; n],
+                deflection: vec![0.0; n],
+                u: vec![0.0; n],
+                s: vec![0.0; n],
+            }
+        }
+
+        fn signals(&self) -> Signals<'_> {
+            Signals {
+                step: self.step,
+                theta: &self.theta,
+                theta_ref: &self.theta_ref,
+                deflection: &self.deflection,
+                u: &self.u,
+                s: &self.s,
+            }
+        }
+
+        fn metrics(&self, settings: &MetricSettings) -> Metrics {
+            compute(&self.signals(), settings).expect("valid run")
+        }
+    }
+
+    fn with_target(target: f64) -> MetricSettings {
+        MetricSettings {
+            target,
+            ..MetricSettings::default()
+        }
+    }
+
+    /// Every field by name; the exhaustive destructuring breaks the build if a field is added
+    /// without being listed here.
+    fn all_fields(m: &Metrics) -> Vec<(&'static str, Option<f64>)> {
+        let Metrics {
+            final_error,
+            max_abs_error,
+            iae,
+            ise,
+            rise_time,
+            settling_time,
+            overshoot,
+            max_abs_deflection,
+            rms_deflection,
+            residual_rms_deflection,
+            max_abs_u,
+            rms_u,
+            control_energy,
+            total_variation_rate,
+            sign_change_rate,
+            high_frequency_power_fraction,
+            sliding_fraction,
+        } = m.clone();
+        vec![
+            ("final_error", final_error),
+            ("max_abs_error", max_abs_error),
+            ("iae", iae),
+            ("ise", ise),
+            ("rise_time", rise_time),
+            ("settling_time", settling_time),
+            ("overshoot", overshoot),
+            ("max_abs_deflection", max_abs_deflection),
+            ("rms_deflection", rms_deflection),
+            ("residual_rms_deflection", residual_rms_deflection),
+            ("max_abs_u", max_abs_u),
+            ("rms_u", rms_u),
+            ("control_energy", control_energy),
+            ("total_variation_rate", total_variation_rate),
+            ("sign_change_rate", sign_change_rate),
+            (
+                "high_frequency_power_fraction",
+                high_frequency_power_fraction,
+            ),
+            ("sliding_fraction", sliding_fraction),
+        ]
+    }
+
+    /// Asserts that no field is NaN or infinite, directly and through a JSON round trip
+    /// (serde_json writes NaN as `null`, so a NaN would not survive the round trip).
+    fn assert_no_non_finite(m: &Metrics) {
+        for (name, value) in all_fields(m) {
+            if let Some(v) = value {
+                assert!(v.is_finite(), "{name} = {v}");
+            }
+        }
+        let json = serde_json::to_string(m).unwrap();
+        assert!(!json.contains("NaN") && !json.contains("inf"), "{json}");
+        // serde_json's default float parsing may differ in the last bit: compare which fields
+        // are defined.
+        let back: Metrics = serde_json::from_str(&json).unwrap();
+        for ((name, a), (_, b)) in all_fields(m).into_iter().zip(all_fields(&back)) {
+            assert_eq!(a.is_some(), b.is_some(), "{name}: {a:?} vs {b:?}");
+        }
+    }
+
+    /// Small deterministic generator (xorshift64*), uniform in [-1, 1).
+    struct Rng(u64);
+
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            let bits = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11;
+            2.0 * (bits as f64 / (1u64 << 53) as f64) - 1.0
+        }
+
+        fn vec(&mut self, n: usize) -> Vec<f64> {
+            (0..n).map(|_| self.next()).collect()
+        }
+    }
+
+    /// First-order step response theta = target (1 - exp(-t/T)) with reference `target`.
+    fn first_order(target: f64, tau: f64, h: f64, n: usize) -> Run {
+        let mut run = Run::zeros(h, n);
+        for k in 0..n {
+            let t = k as f64 * h;
+            run.theta[k] = target * (1.0 - (-t / tau).exp());
+            run.theta_ref[k] = target;
+        }
+        run
+    }
+
+    // ----- tracking -----
+
+    #[test]
+    fn first_order_step_response() {
+        // theta = 1 - exp(-t/T), T = 0.2 s, h = 1e-4 s, 2 s = 10 T of samples.
+        let (tau, h, n) = (0.2, 1e-4, 20_000);
+        let m = first_order(1.0, tau, h, n).metrics(&with_target(1.0));
+
+        // Analytic: theta reaches p at t = -T ln(1 - p), so t_90 - t_10 = T ln(0.9/0.1) = T ln 9.
+        // Linear interpolation of the concave exponential delays each crossing by at most
+        // h² |theta''| / (8 theta') = h² / (8 T) = 6.25e-9 s.
+        assert_abs_diff_eq!(m.rise_time.unwrap(), tau * 9f64.ln(), epsilon = 1e-8);
+        // Analytic: |theta - 1| = exp(-t/T) = 0.02 at t = T ln 50; same interpolation bound.
+        assert_abs_diff_eq!(m.settling_time.unwrap(), tau * 50f64.ln(), epsilon = 1e-8);
+        // theta < 1 everywhere: no overshoot.
+        assert_eq!(m.overshoot, Some(0.0));
+
+        // e_k = exp(-k h/T) = q^k with q = exp(-h/T); the rectangle rule is a geometric sum:
+        // IAE = h (1 - q^N) / (1 - q), ISE = h (1 - q^(2N)) / (1 - q²).
+        let q = (-h / tau).exp();
+        let one_minus_q = -(-h / tau).exp_m1();
+        let one_minus_q2 = -(-2.0 * h / tau).exp_m1();
+        let iae = h * (1.0 - q.powi(n as i32)) / one_minus_q;
+        let ise = h * (1.0 - q.powi(2 * n as i32)) / one_minus_q2;
+        assert_relative_eq!(m.iae.unwrap(), iae, max_relative = 1e-10);
+        assert_relative_eq!(m.ise.unwrap(), ise, max_relative = 1e-10);
+        // ... and h / (1 - q) = T + h/2 + O(h²): the IAE is T to within h.
+        assert_abs_diff_eq!(m.iae.unwrap(), tau, epsilon = h);
+        // The continuous ISE is T/2.
+        assert_abs_diff_eq!(m.ise.unwrap(), tau / 2.0, epsilon = h);
+        // e_0 = 1 is the largest error; e_{N-1} = exp(-(N-1) h / T).
+        assert_relative_eq!(m.max_abs_error.unwrap(), 1.0, max_relative = 1e-15);
+        let final_error = (-((n - 1) as f64) * h / tau).exp();
+        assert_relative_eq!(m.final_error.unwrap(), final_error, max_relative = 1e-9);
+    }
+
+    #[test]
+    fn first_order_negative_target_is_mirrored() {
+        // theta = -(1 - exp(-t/T)) towards -1: the same analytic times as for +1.
+        let (tau, h, n) = (0.2, 1e-4, 20_000);
+        let m = first_order(-1.0, tau, h, n).metrics(&with_target(-1.0));
+        assert_abs_diff_eq!(m.rise_time.unwrap(), tau * 9f64.ln(), epsilon = 1e-8);
+        assert_abs_diff_eq!(m.settling_time.unwrap(), tau * 50f64.ln(), epsilon = 1e-8);
+        assert_eq!(m.overshoot, Some(0.0));
+    }
+
+    #[test]
+    fn crossing_times_interpolate_linearly() {
+        // theta = [0, 0.5, 1] with h = 1 s, target 1. By hand: 0.1 is reached at 0.1/0.5 = 0.2 s,
+        // 0.9 at 1 + 0.4/0.5 = 1.8 s, so the rise time is 1.6 s. The last sample outside the
+        // 2 % band [0.98, 1.02] is k = 1 (0.5); the segment enters the band at
+        // 1 + (0.98 - 0.5)/(1 - 0.5) = 1.96 s.
+        let mut run = Run::zeros(1.0, 3);
+        run.theta = vec![0.0, 0.5, 1.0];
+        let m = run.metrics(&with_target(1.0));
+        assert_abs_diff_eq!(m.rise_time.unwrap(), 1.6, epsilon = 1e-12);
+        assert_abs_diff_eq!(m.settling_time.unwrap(), 1.96, epsilon = 1e-12);
+
+        // From above: theta = [2, 1.5, 1.01] with h = 0.5, target 1: the segment [0.5, 1] s goes
+        // from 1.5 to 1.01 and crosses the upper edge 1.02 at 0.5 + 0.5 (1.02 - 1.5)/(1.01 - 1.5).
+        run.step = 0.5;
+        run.theta = vec![2.0, 1.5, 1.01];
+        let m = run.metrics(&with_target(1.0));
+        let expected = 0.5 + 0.5 * (1.02 - 1.5) / (1.01 - 1.5);
+        assert_abs_diff_eq!(m.settling_time.unwrap(), expected, epsilon = 1e-12);
+        // Starts above 90 %: both crossings at t = 0. Peak 2 = 100 % overshoot.
+        assert_eq!(m.rise_time, Some(0.0));
+        assert_abs_diff_eq!(m.overshoot.unwrap(), 100.0, epsilon = 1e-12);
+    }
+
+    /// Unit step response of omega_n² / (s² + 2 zeta omega_n s + omega_n²).
+    fn second_order(zeta: f64, omega_n: f64, t: f64) -> f64 {
+        let root = (1.0 - zeta * zeta).sqrt();
+        let omega_d = omega_n * root;
+        1.0 - (-zeta * omega_n * t).exp()
+            * ((omega_d * t).cos() + zeta / root * (omega_d * t).sin())
+    }
+
+    #[test]
+    fn underdamped_second_order_overshoot() {
+        let (zeta, omega_n) = (0.3, 10.0);
+        let root = (1.0_f64 - zeta * zeta).sqrt();
+        // The first (largest) peak is at t_p = pi / omega_d; choose h = t_p / 1000 so that it
+        // is a sample. The peak value is 1 + exp(-zeta pi / sqrt(1 - zeta²)) (textbook).
+        let t_peak = PI / (omega_n * root);
+        let h = t_peak / 1000.0;
+        let n = 20_000; // 6.6 s, well settled (envelope time constant 1/(zeta omega_n) = 0.33 s)
+        let expected = 100.0 * (-zeta * PI / root).exp(); // 37.23 %
+        for target in [1.0, -1.0] {
+            let mut run = Run::zeros(h, n);
+            for k in 0..n {
+                run.theta[k] = target * second_order(zeta, omega_n, k as f64 * h);
+                run.theta_ref[k] = target;
+            }
+            let m = run.metrics(&with_target(target));
+            assert_abs_diff_eq!(m.overshoot.unwrap(), expected, epsilon = 1e-9);
+            // |theta - 1| <= exp(-zeta omega_n t) / sqrt(1 - zeta²), which is <= 0.02 from
+            // t = ln(1 / (0.02 sqrt(1 - zeta²))) / (zeta omega_n) on: an upper bound. The
+            // response is still 37 % off at the peak: a lower bound.
+            let bound = (1.0 / (0.02 * root)).ln() / (zeta * omega_n);
+            let settling = m.settling_time.unwrap();
+            assert!(
+                settling > t_peak && settling <= bound,
+                "{settling} vs {bound}"
+            );
+        }
+    }
+
+    #[test]
+    fn overshoot_is_relative_to_the_target() {
+        // Peak 2.5 towards target 2: 100 (2.5 - 2) / 2 = 25 %.
+        let mut run = Run::zeros(0.1, 4);
+        run.theta = vec![0.0, 2.5, 2.2, 2.0];
+        assert_abs_diff_eq!(
+            run.metrics(&with_target(2.0)).overshoot.unwrap(),
+            25.0,
+            epsilon = 1e-12
+        );
+        // The same samples mirrored towards -2: the most negative sample is the peak.
+        run.theta.iter_mut().for_each(|y| *y = -*y);
+        assert_abs_diff_eq!(
+            run.metrics(&with_target(-2.0)).overshoot.unwrap(),
+            25.0,
+            epsilon = 1e-12
+        );
+    }
+
+    #[test]
+    fn undefined_step_metrics_are_none() {
+        let mut run = Run::zeros(0.1, 4);
+        run.theta = vec![0.0, 0.5, 0.8, 0.8];
+        // Target 0: relative metrics undefined.
+        let m = run.metrics(&with_target(0.0));
+        assert_eq!(
+            (m.rise_time, m.settling_time, m.overshoot),
+            (None, None, None)
+        );
+        // Never reaches 90 % of 1 and the last sample is outside the band.
+        let m = run.metrics(&with_target(1.0));
+        assert_eq!((m.rise_time, m.settling_time), (None, None));
+        assert_eq!(m.overshoot, Some(0.0));
+        // Always within the band of 0.8: settled from t = 0.
+        let m = run.metrics(&MetricSettings {
+            target: 0.8,
+            settling_band: 1.5,
+            ..MetricSettings::default()
+        });
+        assert_eq!(m.settling_time, Some(0.0));
+    }
+
+    // ----- vibration -----
+
+    #[test]
+    fn residual_vibration_uses_samples_after_the_settling_time() {
+        // h = 1/1024 s (exact in binary), N = 1024: t_k >= 0.5 s exactly for k >= 512.
+        // d = 3 before, +-0.2 alternating after. By hand: residual RMS 0.2, overall RMS
+        // sqrt((512 * 9 + 512 * 0.04) / 1024) = sqrt(4.52), maximum 3.
+        let h = 1.0 / 1024.0;
+        let mut run = Run::zeros(h, 1024);
+        for k in 0..1024 {
+            run.deflection[k] = if k < 512 {
+                3.0
+            } else if k % 2 == 0 {
+                0.2
+            } else {
+                -0.2
+            };
+        }
+        let settings = MetricSettings {
+            reference_settled_at: 0.5,
+            ..MetricSettings::default()
+        };
+        let m = run.metrics(&settings);
+        assert_abs_diff_eq!(m.residual_rms_deflection.unwrap(), 0.2, epsilon = 1e-15);
+        assert_abs_diff_eq!(m.rms_deflection.unwrap(), 4.52f64.sqrt(), epsilon = 1e-14);
+        assert_eq!(m.max_abs_deflection, Some(3.0));
+
+        // A NaN before the settling time spoils only the whole-run metrics.
+        run.deflection[10] = f64::NAN;
+        let m = run.metrics(&settings);
+        assert_abs_diff_eq!(m.residual_rms_deflection.unwrap(), 0.2, epsilon = 1e-15);
+        assert_eq!((m.rms_deflection, m.max_abs_deflection), (None, None));
+
+        // Settled after the last sample (t = 1023/1024 s): no residual samples.
+        let late = MetricSettings {
+            reference_settled_at: 1.0,
+            ..MetricSettings::default()
+        };
+        assert_eq!(run.metrics(&late).residual_rms_deflection, None);
+    }
+
+    // ----- control and chattering -----
+
+    #[test]
+    fn sine_control_metrics() {
+        // u = A sin(2 pi f t), A = 2 V, f = 250 Hz, h = 1e-4 s: 40 samples per period, so the
+        // samples hit the peaks and zeros; P = 125 periods, N = 5000, D = N h = P / f = 0.5 s.
+        let (a, f, h, periods) = (2.0, 250.0, 1e-4, 125);
+        let n = 40 * periods;
+        let mut run = Run::zeros(h, n);
+        for k in 0..n {
+            run.u[k] = a * (2.0 * PI * k as f64 / 40.0).sin();
+        }
+        let m = run.metrics(&MetricSettings::default());
+        let duration = n as f64 * h;
+
+        // Total variation: 4A per period; the samples stop at t = D - h, value -A sin(pi/20),
+        // so the last quarter contributes A - A sin(pi/20) instead of A. By hand:
+        // TV = 4 A P - A sin(pi/20), and the rate is TV / D = 4 A f - A f sin(pi/20) / P.
+        let tv = 4.0 * a * periods as f64 - a * (PI / 20.0).sin();
+        assert_relative_eq!(
+            m.total_variation_rate.unwrap(),
+            tv / duration,
+            max_relative = 1e-9
+        );
+        assert_relative_eq!(
+            m.total_variation_rate.unwrap(),
+            4.0 * a * f,
+            max_relative = 1e-3
+        );
+        // Over whole periods the discrete mean of sin² is exactly 1/2: RMS = A / sqrt(2),
+        // energy = h N A² / 2 = 1 V² s, peak A.
+        assert_relative_eq!(m.rms_u.unwrap(), a / 2f64.sqrt(), max_relative = 1e-12);
+        assert_relative_eq!(m.control_energy.unwrap(), 1.0, max_relative = 1e-12);
+        assert_relative_eq!(m.max_abs_u.unwrap(), a, max_relative = 1e-12);
+        // All the power is at 250 Hz, above the 50 Hz cutoff (Hann leakage across 80 bins of
+        // 2.44 Hz is negligible).
+        assert_abs_diff_eq!(
+            m.high_frequency_power_fraction.unwrap(),
+            1.0,
+            epsilon = 1e-6
+        );
+    }
+
+    #[test]
+    fn low_frequency_sine_has_no_high_frequency_power() {
+        // 10 Hz sine over 20 periods (N = 20000, h = 1e-4 s), cutoff 50 Hz: all the power is
+        // 16 bins below the cutoff, where the Hann sidelobes are below -90 dB.
+        let h = 1e-4;
+        let mut run = Run::zeros(h, 20_000);
+        for k in 0..20_000 {
+            run.u[k] = 3.0 * (2.0 * PI * 10.0 * k as f64 * h).sin();
+        }
+        let m = run.metrics(&MetricSettings::default());
+        assert_abs_diff_eq!(
+            m.high_frequency_power_fraction.unwrap(),
+            0.0,
+            epsilon = 1e-6
+        );
+        // Total variation per second 4 A f = 120 V/s (peaks fall between samples: within 1e-3).
+        assert_relative_eq!(m.total_variation_rate.unwrap(), 120.0, max_relative = 1e-3);
+    }
+
+    #[test]
+    fn white_noise_power_is_spread_evenly() {
+        // White noise has a flat spectrum up to the Nyquist frequency 1/(2h) = 5 kHz, so the
+        // fraction above 1 kHz is (5000 - 1000) / 5000 = 0.8 (estimate averaged over ~97
+        // segments).
+        let h = 1e-4;
+        let mut run = Run::zeros(h, 200_000);
+        run.u = Rng(12345).vec(200_000);
+        let settings = MetricSettings {
+            chattering_cutoff_hz: 1000.0,
+            ..MetricSettings::default()
+        };
+        let fraction = run
+            .metrics(&settings)
+            .high_frequency_power_fraction
+            .unwrap();
+        assert_abs_diff_eq!(fraction, 0.8, epsilon = 0.01);
+    }
+
+    #[test]
+    fn power_fraction_undefined_cases() {
+        // Constant u: no power once the mean is removed.
+        let mut run = Run::zeros(1e-4, 1000);
+        run.u = vec![0.1; 1000];
+        assert_eq!(
+            run.metrics(&MetricSettings::default())
+                .high_frequency_power_fraction,
+            None
+        );
+        // h = 0.02 s: Nyquist 25 Hz is below the 50 Hz cutoff.
+        let mut run = Run::zeros(0.02, 1000);
+        run.u = Rng(7).vec(1000);
+        assert_eq!(
+            run.metrics(&MetricSettings::default())
+                .high_frequency_power_fraction,
+            None
+        );
+        // A single sample.
+        let mut run = Run::zeros(1e-4, 1);
+        run.u = vec![1.0];
+        assert_eq!(
+            run.metrics(&MetricSettings::default())
+                .high_frequency_power_fraction,
+            None
+        );
+    }
+
+    /// The documented definition of the power fraction, computed independently: segments
+    /// built by a loop, naive one-sided DFTs (bins 0 and M/2 once, others twice), no packing.
+    fn naive_power_fraction(u: &[f64], h: f64, cutoff: f64) -> f64 {
+        let n = u.len();
+        let mean = u.iter().sum::<f64>() / n as f64;
+        let len = n.min(4096);
+        let size = len.next_power_of_two();
+        let mut starts = vec![];
+        let mut start = 0;
+        while start + len <= n {
+            starts.push(start);
+            start += len / 2;
+        }
+        if starts.last().unwrap() + len < n {
+            starts.push(n - len);
+        }
+        let cos: Vec<f64> = (0..size)
+            .map(|j| (2.0 * PI * j as f64 / size as f64).cos())
+            .collect();
+        let sin: Vec<f64> = (0..size)
+            .map(|j| (2.0 * PI * j as f64 / size as f64).sin())
+            .collect();
+        let (mut above, mut total) = (0.0, 0.0);
+        for &start in &starts {
+            let x: Vec<f64> = (0..len)
+                .map(|j| {
+                    let w = 0.5 * (1.0 - (2.0 * PI * j as f64 / len as f64).cos());
+                    w * (u[start + j] - mean)
+                })
+                .collect();
+            for m in 0..=size / 2 {
+                let (mut re, mut im) = (0.0, 0.0);
+                for (j, &xj) in x.iter().enumerate() {
+                    re += xj * cos[(j * m) % size];
+                    im -= xj * sin[(j * m) % size];
+                }
+                let weight = if m == 0 || m == size / 2 { 1.0 } else { 2.0 };
+                let power = weight * (re * re + im * im);
+                total += power;
+                if m as f64 / (size as f64 * h) > cutoff {
+                    above += power;
+                }
+            }
+        }
+        above / total
+    }
+
+    #[test]
+    fn power_fraction_matches_the_naive_definition() {
+        // N = 1000: one segment padded to 1024; 6000: two segments (0 and the tail 1904);
+        // 8192: three segments (0, 2048, 4096), an odd count so one FFT holds a single segment.
+        let h = 1e-4;
+        let mut rng = Rng(99);
+        for n in [1000, 6000, 8192] {
+            let mut run = Run::zeros(h, n);
+            // Random walk plus noise: power at all frequencies, more at low ones.
+            let mut level = 0.0;
+            run.u = (0..n)
+                .map(|_| {
+                    level += rng.next();
+                    level + 5.0 * rng.next()
+                })
+                .collect();
+            let settings = MetricSettings {
+                chattering_cutoff_hz: 1234.0,
+                ..MetricSettings::default()
+            };
+            let fraction = run
+                .metrics(&settings)
+                .high_frequency_power_fraction
+                .unwrap();
+            let expected = naive_power_fraction(&run.u, h, 1234.0);
+            assert!(expected > 0.01 && expected < 0.99, "{expected}");
+            assert_abs_diff_eq!(fraction, expected, epsilon = 1e-12);
+        }
+    }
+
+    #[test]
+    fn fft_matches_naive_dft() {
+        let mut rng = Rng(2024);
+        for bits in 0..=10 {
+            let n = 1usize << bits;
+            let (x_re, x_im) = (rng.vec(n), rng.vec(n));
+            let (mut re, mut im) = (x_re.clone(), x_im.clone());
+            Fft::new(n).forward(&mut re, &mut im);
+            let mut max_error: f64 = 0.0;
+            for m in 0..n {
+                // X_m = sum_j x_j exp(-2 pi i j m / n), angle reduced exactly via (j m) mod n.
+                let (mut sr, mut si) = (0.0, 0.0);
+                for j in 0..n {
+                    let angle = -2.0 * PI * ((j * m) % n) as f64 / n as f64;
+                    let (c, s) = (angle.cos(), angle.sin());
+                    sr += x_re[j] * c - x_im[j] * s;
+                    si += x_re[j] * s + x_im[j] * c;
+                }
+                max_error = max_error.max((re[m] - sr).hypot(im[m] - si));
+            }
+            // Entries of size up to sqrt(2) n; both sums are accurate to ~1e-15 n log n.
+            assert!(max_error < 1e-12 * n as f64, "n = {n}: {max_error:e}");
+        }
+    }
+
+    // ----- sliding variable -----
+
+    #[test]
+    fn square_wave_sign_changes() {
+        // s alternates sign every sample: N - 1 = 999 changes over D = N h = 1 s, i.e.
+        // (N - 1)/(N h) = 999 /s, which is 1/h = 1000 /s up to the missing last interval.
+        let (h, n) = (1e-3, 1000);
+        let mut run = Run::zeros(h, n);
+        run.s = (0..n)
+            .map(|k| if k % 2 == 0 { 0.5 } else { -0.5 })
+            .collect();
+        let rate = run
+            .metrics(&MetricSettings::default())
+            .sign_change_rate
+            .unwrap();
+        assert_relative_eq!(rate, 999.0, max_relative = 1e-12);
+        assert_relative_eq!(rate, 1.0 / h, max_relative = 1e-3);
+        assert_eq!(sign_changes(&run.s), 999);
+    }
+
+    #[test]
+    fn sliding_fraction_counts_samples_in_the_band() {
+        // Band 1e-3: the first five values have |s| <= 1e-3 (1e-3 itself included), the other
+        // five not: fraction 5/10. Sign changes by hand: every consecutive pair from 1e-4 to 0.5
+        // changes sign (6 pairs), then 1.1e-3 -> -1e-2 (1 more); 0 -> 1e-4 and 0.5 -> 1.1e-3
+        // do not: 7 in all.
+        let mut run = Run::zeros(0.5, 10);
+        run.s = vec![
+            0.0, 1e-4, -5e-4, 1e-3, -1e-3, 2e-3, -0.1, 0.5, 1.1e-3, -1e-2,
+        ];
+        let m = run.metrics(&MetricSettings::default());
+        assert_eq!(m.sliding_fraction, Some(0.5));
+        assert_eq!(sign_changes(&run.s), 7);
+        // D = 10 * 0.5 = 5 s.
+        assert_relative_eq!(m.sign_change_rate.unwrap(), 7.0 / 5.0, max_relative = 1e-15);
+    }
+
+    #[test]
+    fn helpers_by_hand() {
+        // |1-0| + |-1-1| + |2+1| = 6.
+        assert_eq!(total_variation(&[0.0, 1.0, -1.0, 2.0]), 6.0);
+        assert_eq!(total_variation(&[]), 0.0);
+        assert_eq!(total_variation(&[5.0]), 0.0);
+        assert!(total_variation(&[0.0, f64::NAN]).is_nan());
+        // Pairs: (-2, 3) and (4, -5) change sign; pairs with 0, -0 or NaN do not.
+        assert_eq!(
+            sign_changes(&[
+                1.0,
+                0.0,
+                -1.0,
+                -2.0,
+                3.0,
+                -0.0,
+                0.0,
+                4.0,
+                -5.0,
+                f64::NAN,
+                1.0
+            ]),
+            2
+        );
+        assert_eq!(sign_changes(&[]), 0);
+    }
+
+    // ----- validation and non-finite input -----
+
+    #[test]
+    fn empty_run_gives_all_none() {
+        let run = Run::zeros(1e-3, 0);
+        assert_eq!(run.metrics(&with_target(1.0)), Metrics::default());
+    }
+
+    #[test]
+    fn mismatched_lengths_name_the_field() {
+        let base = Run::zeros(1e-3, 10);
+        type Shorten = fn(&mut Run);
+        let cases: [(&str, Shorten); 4] = [
+            ("signals.theta_ref", |r| {
+                r.theta_ref.pop().map(drop).unwrap()
+            }),
+            ("signals.deflection", |r| r.deflection.push(0.0)),
+            ("signals.u", |r| r.u.clear()),
+            ("signals.s", |r| r.s.pop().map(drop).unwrap()),
+        ];
+        for (name, change) in cases {
+            let mut run = base.clone();
+            change(&mut run);
+            match compute(&run.signals(), &MetricSettings::default()) {
+                Err(Error::DimensionMismatch {
+                    field,
+                    expected,
+                    found,
+                    ..
+                }) => {
+                    assert_eq!(field, name);
+                    assert_eq!(expected, 10);
+                    assert_ne!(found, 10);
+                }
+                other => panic!("{name}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn invalid_step_and_settings_are_rejected() {
+        for step in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
+            let run = Run::zeros(step, 3);
+            match compute(&run.signals(), &MetricSettings::default()) {
+                Err(Error::InvalidParameter { field, .. }) => assert_eq!(field, "signals.step"),
+                other => panic!("{step}: {other:?}"),
+            }
+        }
+        let run = Run::zeros(1e-3, 3);
+        let d = MetricSettings::default();
+        let cases = [
+            (
+                "metrics.target",
+                MetricSettings {
+                    target: f64::NAN,
+                    ..d
+                },
+            ),
+            (
+                "metrics.reference_settled_at",
+                MetricSettings {
+                    reference_settled_at: f64::INFINITY,
+                    ..d
+                },
+            ),
+            (
+                "metrics.settling_band",
+                MetricSettings {
+                    settling_band: 0.0,
+                    ..d
+                },
+            ),
+            (
+                "metrics.chattering_cutoff_hz",
+                MetricSettings {
+                    chattering_cutoff_hz: -50.0,
+                    ..d
+                },
+            ),
+            (
+                "metrics.sliding_band",
+                MetricSettings {
+                    sliding_band: f64::NAN,
+                    ..d
+                },
+            ),
+        ];
+        for (name, settings) in cases {
+            match compute(&run.signals(), &settings) {
+                Err(Error::InvalidParameter { field, .. }) => assert_eq!(field, name),
+                other => panic!("{name}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn settings_deserialise_with_defaults() {
+        let s: MetricSettings = serde_json::from_str("{}").unwrap();
+        assert_eq!(s, MetricSettings::default());
+        assert_eq!(
+            (s.settling_band, s.chattering_cutoff_hz, s.sliding_band),
+            (0.02, 50.0, 1e-3)
+        );
+        let s: MetricSettings = serde_json::from_str(r#"{"target": 1.5}"#).unwrap();
+        assert_eq!(s, with_target(1.5));
+        assert!(serde_json::from_str::<MetricSettings>(r#"{"band": 1}"#).is_err());
+    }
+
+    #[test]
+    fn non_finite_samples_never_give_non_finite_metrics() {
+        let n = 5000;
+        let mut base = first_order(1.0, 0.05, 1e-4, n);
+        let mut rng = Rng(5);
+        base.deflection = rng.vec(n);
+        base.u = rng.vec(n);
+        base.s = rng.vec(n).iter().map(|x| 1e-3 * x).collect();
+        let settings = with_target(1.0);
+        let clean = base.metrics(&settings);
+        assert!(
+            all_fields(&clean).iter().all(|(_, v)| v.is_some()),
+            "{clean:?}"
+        );
+
+        type Spoil = fn(&mut Run);
+        let cases: [(&str, Spoil); 8] = [
+            ("NaN theta", |r| r.theta[17] = f64::NAN),
+            ("inf theta_ref at the end", |r| {
+                r.theta_ref[4999] = f64::INFINITY
+            }),
+            ("inf theta and theta_ref", |r| {
+                r.theta[3] = f64::INFINITY;
+                r.theta_ref[3] = f64::INFINITY;
+            }),
+            ("NaN deflection", |r| r.deflection[0] = f64::NAN),
+            ("-inf u", |r| r.u[2500] = f64::NEG_INFINITY),
+            ("NaN s", |r| r.s[4000] = f64::NAN),
+            ("huge u", |r| r.u.iter_mut().for_each(|x| *x *= 1e300)),
+            ("all NaN", |r| {
+                for v in [
+                    &mut r.theta,
+                    &mut r.theta_ref,
+                    &mut r.deflection,
+                    &mut r.u,
+                    &mut r.s,
+                ] {
+                    v.fill(f64::NAN);
+                }
+            }),
+        ];
+        for (name, spoil) in cases {
+            let mut run = base.clone();
+            spoil(&mut run);
+            let m = run.metrics(&settings);
+            println!("{name}: {m:?}");
+            assert_no_non_finite(&m);
+        }
+
+        // Only the metrics reading the bad samples are lost.
+        let mut run = base.clone();
+        run.u[2500] = f64::NAN;
+        let m = run.metrics(&settings);
+        assert_eq!((m.max_abs_u, m.rms_u, m.control_energy), (None, None, None));
+        assert_eq!(
+            (m.total_variation_rate, m.high_frequency_power_fraction),
+            (None, None)
+        );
+        assert_eq!(
+            (m.iae, m.rise_time, m.rms_deflection),
+            (clean.iae, clean.rise_time, clean.rms_deflection)
+        );
+        assert_eq!(
+            (m.sign_change_rate, m.sliding_fraction),
+            (clean.sign_change_rate, clean.sliding_fraction)
+        );
+
+        let mut run = base.clone();
+        run.theta[17] = f64::NAN;
+        let m = run.metrics(&settings);
+        assert_eq!(m.final_error, clean.final_error); // reads only the last sample
+        assert_eq!((m.max_abs_error, m.iae, m.ise), (None, None, None));
+        assert_eq!(
+            (m.rise_time, m.settling_time, m.overshoot),
+            (None, None, None)
+        );
+        assert_eq!(m.rms_u, clean.rms_u);
+
+        // Huge but finite u: the scale-free metrics survive, the overflowing energy does not.
+        let mut run = base.clone();
+        run.u.iter_mut().for_each(|x| *x *= 1e300);
+        let m = run.metrics(&settings);
+        assert_eq!(m.control_energy, None);
+        assert!(m.rms_u.is_some() && m.max_abs_u.is_some());
+        assert_abs_diff_eq!(
+            m.high_frequency_power_fraction.unwrap(),
+            clean.high_frequency_power_fraction.unwrap(),
+            epsilon = 1e-12
+        );
+    }
+
+    fn sample() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            4 => -2.0..2.0f64,
+            1 => any::<f64>(),
+            1 => Just(f64::NAN),
+            1 => Just(f64::INFINITY),
+            1 => Just(f64::NEG_INFINITY),
+            1 => Just(0.0),
+            1 => Just(1e300),
+        ]
+    }
+
+    proptest! {
+        #[test]
+        fn arbitrary_input_never_panics_or_gives_nan(
+            signals in (0usize..300).prop_flat_map(|n| {
+                // Each signal either all finite or with arbitrary (often non-finite) samples.
+                let v = || prop_oneof![
+                    proptest::collection::vec(-2.0..2.0f64, n),
+                    proptest::collection::vec(sample(), n),
+                ];
+                (v(), v(), v(), v(), v())
+            }),
+            step in prop_oneof![1e-6..1.0f64, Just(5e-324), Just(1e-300), Just(1e300)],
+            target in prop_oneof![Just(0.0), -2.0..2.0f64, Just(1e-310), Just(1e300)],
+            settled_at in -1.0..1.0f64,
+            cutoff in prop_oneof![1.0..1e4f64, Just(1e300)],
+        ) {
+            let (theta, theta_ref, deflection, u, s) = signals;
+            let run = Run { step, theta, theta_ref, deflection, u, s };
+            let settings = MetricSettings {
+                target,
+                reference_settled_at: settled_at,
+                chattering_cutoff_hz: cutoff,
+                ..MetricSettings::default()
+            };
+            let m = run.metrics(&settings);
+            assert_no_non_finite(&m);
+            for fraction in [m.sliding_fraction, m.high_frequency_power_fraction].into_iter().flatten() {
+                prop_assert!((0.0..=1.0).contains(&fraction));
+            }
+        }
+    }
+}

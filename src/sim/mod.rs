@@ -1,0 +1,3 @@
+//! Simulation: the sampled-data closed loop, plant/design-model split, uncertainty and metrics.
+
+pub mod metrics;
