@@ -1,1 +1,344 @@
-//! scenario
+//! Scenario files (TOML): everything a run needs, each value with a documented default.
+//!
+//! Sections: `[arm]`, `[motor]`, `[model]`, `[design]`, `[reference]`, `[control]`, `[plant]`
+//! (with `[plant.arm]`, `[plant.motor]`), `[actuator]`, `[simulation]`, `[metrics]`,
+//! `[output]` and `[sweep]`. Unknown keys are errors. See the README for the table of keys and
+//! units.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::{PoleSpec, ReferenceSpec};
+use crate::error::{Error, Result};
+use crate::physics::{ArmParams, ModelOptions, MotorParams};
+use crate::sim::InitialIntegral;
+
+/// Which control law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum LawKind {
+    /// Law 1, eq. 32: `u = u_eq + M sign(s)`.
+    #[default]
+    Sign,
+    /// Law 2, eqs. 37-38: switching state gains on the canonical state.
+    SwitchingGain,
+}
+
+/// `[control]`: the law and its gains.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlSpec {
+    /// `"sign"` (law 1) or `"switching-gain"` (law 2).
+    pub law: LawKind,
+    /// Discontinuity gain M, V (the paper's eta = 0.001).
+    pub gain: f64,
+    /// Law 2: relative bound on the canonical coefficients, delta_i = bound |a_i| (0.4 for the
+    /// paper's 40 %).
+    pub bound: f64,
+    /// Law 2: explicit bounds delta_0..delta_(n-1); overrides `bound`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub delta: Option<Vec<f64>>,
+    /// Boundary-layer width phi: sat(s/phi) replaces sign(s). Off by default.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub boundary_layer: Option<f64>,
+    /// `"on-surface"` (default, s(0) = 0) or `"zero"`.
+    pub initial_integral: InitialIntegral,
+}
+
+impl Default for ControlSpec {
+    fn default() -> Self {
+        Self {
+            law: LawKind::Sign,
+            gain: 0.001,
+            bound: 0.4,
+            delta: None,
+            boundary_layer: None,
+            initial_integral: InitialIntegral::OnSurface,
+        }
+    }
+}
+
+/// `[plant]`: how the simulated plant differs from the design model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantSpec {
+    /// Relative changes of the canonical coefficients a_0..a_(n-1) of the simulated plant
+    /// (matched uncertainty, eq. 34): `[-0.40, 0.32, -0.20, 0.09, 0.40, 0.40]` is the paper's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub coefficient_change: Option<Vec<f64>>,
+    /// Overrides of `[arm]` for the simulated plant (any subset of its keys).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arm: Option<toml::Table>,
+    /// Overrides of `[motor]` for the simulated plant.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub motor: Option<toml::Table>,
+}
+
+/// `[actuator]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActuatorSpec {
+    /// Voltage saturation |u| <= limit, V. Off by default, as in the paper.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub voltage_limit: Option<f64>,
+}
+
+/// `[simulation]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationSpec {
+    /// Simulated time, s (default 5 s).
+    pub duration: f64,
+    /// Controller period h, s (default 1e-4 s, 10 kHz).
+    pub step: f64,
+    /// Divergence bound on |theta - theta_r|, rad (default 10 rad).
+    pub max_tracking_error: f64,
+    /// Divergence bound on |u|, V (default 1e6 V).
+    pub max_voltage: f64,
+}
+
+impl Default for SimulationSpec {
+    fn default() -> Self {
+        Self {
+            duration: 5.0,
+            step: 1e-4,
+            max_tracking_error: 10.0,
+            max_voltage: 1e6,
+        }
+    }
+}
+
+/// `[metrics]`: settings of the metrics that are not derived from the reference.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricsSpec {
+    /// Settling band, fraction of the target (default 0.02).
+    pub settling_band: f64,
+    /// Chattering cutoff frequency, Hz (default 50 Hz, above the modelled modes' closed-loop
+    /// bandwidth).
+    pub chattering_cutoff_hz: f64,
+    /// |s| below this counts as sliding (default 1e-3).
+    pub sliding_band: f64,
+}
+
+impl Default for MetricsSpec {
+    fn default() -> Self {
+        Self {
+            settling_band: 0.02,
+            chattering_cutoff_hz: 50.0,
+            sliding_band: 1e-3,
+        }
+    }
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// Write every N-th sample to `timeseries.csv` (default 10).
+    pub every: usize,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self { every: 10 }
+    }
+}
+
+/// A whole scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    /// Short name (used in reports).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// One-line description.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
+    /// The arm (Table 1).
+    pub arm: ArmParams,
+    /// The motor (Table 1).
+    pub motor: MotorParams,
+    /// Model structure.
+    pub model: ModelOptions,
+    /// Desired poles of the sliding dynamics.
+    pub design: PoleSpec,
+    /// Reference trajectory.
+    pub reference: ReferenceSpec,
+    /// Control law.
+    pub control: ControlSpec,
+    /// Simulated plant versus design model.
+    pub plant: PlantSpec,
+    /// Actuator limits.
+    pub actuator: ActuatorSpec,
+    /// Simulation settings.
+    pub simulation: SimulationSpec,
+    /// Metric settings.
+    pub metrics: MetricsSpec,
+    /// Output settings.
+    pub output: OutputSpec,
+    /// Monte Carlo / grid sweep declaration, used by `flexlink sweep` and parsed by
+    /// [`SweepSpec`](crate::study::sweep::SweepSpec).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<toml::Table>,
+}
+
+impl Scenario {
+    /// Parses a scenario from TOML text; `origin` names the file in messages.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self> {
+        let scenario: Scenario = toml::from_str(text).map_err(|e| Error::Scenario {
+            path: origin.to_string(),
+            message: crate::study::diagnostics::describe_toml_error(&e, text),
+        })?;
+        scenario.validate().map_err(|e| crate::study::diagnostics::locate(e, text, origin))?;
+        Ok(scenario)
+    }
+
+    /// Reads and parses a scenario file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Self::from_toml(&text, &path.display().to_string())
+    }
+
+    /// The simulated plant's arm: `[arm]` with `[plant.arm]` applied.
+    pub fn plant_arm(&self) -> Result<ArmParams> {
+        overlay(&self.arm, self.plant.arm.as_ref(), "plant.arm")
+    }
+
+    /// The simulated plant's motor: `[motor]` with `[plant.motor]` applied.
+    pub fn plant_motor(&self) -> Result<MotorParams> {
+        overlay(&self.motor, self.plant.motor.as_ref(), "plant.motor")
+    }
+
+    /// Checks every value that can be checked without building the model.
+    pub fn validate(&self) -> Result<()> {
+        self.arm.validate("arm")?;
+        self.motor.validate("motor")?;
+        let max = crate::physics::basis::MAX_MODES;
+        if !(1..=max).contains(&self.model.modes) {
+            return Err(Error::invalid("model.modes", self.model.modes, format!("must be an integer from 1 to {max}")));
+        }
+        self.reference.validate()?;
+        let c = &self.control;
+        if !(c.gain.is_finite() && c.gain >= 0.0) {
+            return Err(Error::invalid("control.gain", c.gain, "must be finite and >= 0"));
+        }
+        if !(c.bound.is_finite() && c.bound >= 0.0) {
+            return Err(Error::invalid("control.bound", c.bound, "must be finite and >= 0"));
+        }
+        if let Some(d) = &c.delta {
+            for (i, v) in d.iter().enumerate() {
+                if !(v.is_finite() && *v >= 0.0) {
+                    return Err(Error::invalid(format!("control.delta[{i}]"), v, "must be finite and >= 0"));
+                }
+            }
+        }
+        if let Some(phi) = c.boundary_layer {
+            if !(phi.is_finite() && phi > 0.0) {
+                return Err(Error::invalid("control.boundary_layer", phi, "must be finite and > 0"));
+            }
+        }
+        if let Some(v) = self.actuator.voltage_limit {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::invalid("actuator.voltage_limit", v, "must be finite and > 0"));
+            }
+        }
+        let s = &self.simulation;
+        crate::error::require_positive("simulation.duration", s.duration)?;
+        crate::error::require_positive("simulation.step", s.step)?;
+        if s.step >= s.duration {
+            return Err(Error::invalid(
+                "simulation.step",
+                s.step,
+                format!("must be smaller than simulation.duration = {}", s.duration),
+            ));
+        }
+        if s.step < 1e-7 {
+            return Err(Error::invalid("simulation.step", s.step, "must be at least 1e-7 s (10 MHz); smaller steps only add rounding"));
+        }
+        if s.duration / s.step > 1e9 {
+            return Err(Error::invalid(
+                "simulation.duration",
+                s.duration,
+                format!("gives {:.1e} steps of {} s; at most 1e9 are allowed", s.duration / s.step, s.step),
+            ));
+        }
+        crate::error::require_positive("simulation.max_tracking_error", s.max_tracking_error)?;
+        crate::error::require_positive("simulation.max_voltage", s.max_voltage)?;
+        crate::error::require_positive("metrics.settling_band", self.metrics.settling_band)?;
+        crate::error::require_positive("metrics.chattering_cutoff_hz", self.metrics.chattering_cutoff_hz)?;
+        crate::error::require_positive("metrics.sliding_band", self.metrics.sliding_band)?;
+        if self.output.every == 0 {
+            return Err(Error::invalid("output.every", 0, "must be an integer >= 1"));
+        }
+        if let Some(change) = &self.plant.coefficient_change {
+            let n = 2 * (self.model.modes + 1) + usize::from(self.model.inductance);
+            if change.len() != n {
+                return Err(Error::DimensionMismatch {
+                    field: "plant.coefficient_change".into(),
+                    expected: n,
+                    found: change.len(),
+                    why: format!("one relative change per coefficient a_0..a_{} of the {n}-state model", n - 1),
+                });
+            }
+        }
+        self.plant_arm()?.validate("plant.arm")?;
+        self.plant_motor()?.validate("plant.motor")?;
+        if self.sweep.is_some() {
+            crate::study::sweep::SweepSpec::from_scenario(self)?;
+        }
+        Ok(())
+    }
+}
+
+/// Applies a partial table of overrides to a parameter struct, through its serde form so that
+/// unknown keys are caught by the struct's own `deny_unknown_fields`.
+pub(crate) fn overlay<T>(base: &T, over: Option<&toml::Table>, field: &str) -> Result<T>
+where
+    T: Serialize + for<'de> Deserialize<'de> + Clone,
+{
+    let Some(over) = over else {
+        return Ok(base.clone());
+    };
+    let mut table = toml::Table::try_from(base).map_err(|e| Error::invalid(field, "(table)", e.to_string()))?;
+    for (k, v) in over {
+        table.insert(k.clone(), v.clone());
+    }
+    toml::Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| Error::invalid(field, "(table)", e.message().to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_file_gives_the_documented_defaults() {
+        let s = Scenario::from_toml("", "<test>").unwrap();
+        assert_eq!(s.arm, ArmParams::default());
+        assert_eq!(s.simulation.step, 1e-4);
+        assert_eq!(s.control.gain, 0.001);
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_values_are_refused() {
+        let e = Scenario::from_toml("[arm]\nlenght = 0.4\n", "f.toml").unwrap_err().to_string();
+        assert!(e.contains("lenght") && e.contains("f.toml"), "{e}");
+        let e = Scenario::from_toml("[simulation]\nstep = 1.0\nduration = 0.5\n", "f.toml").unwrap_err().to_string();
+        assert!(e.contains("simulation.step"), "{e}");
+        let e = Scenario::from_toml("[plant]\ncoefficient_change = [0.1]\n", "f.toml").unwrap_err().to_string();
+        assert!(e.contains("plant.coefficient_change") && e.contains("expected 6"), "{e}");
+    }
+
+    #[test]
+    fn plant_overrides_apply_to_the_simulated_plant_only() {
+        let s = Scenario::from_toml("[plant.arm]\npayload_mass = 0.1\n[plant.motor]\ninertia = 3e-3\n", "f").unwrap();
+        assert_eq!(s.arm.payload_mass, 0.0);
+        assert_eq!(s.plant_arm().unwrap().payload_mass, 0.1);
+        assert_eq!(s.plant_motor().unwrap().inertia, 3e-3);
+        let e = Scenario::from_toml("[plant.arm]\nmass = 0.1\n", "f").unwrap_err().to_string();
+        assert!(e.contains("mass"), "{e}");
+    }
+}

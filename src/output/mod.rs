@@ -1,4 +1,7 @@
-//! Output: atomic files and directories, CSV/JSON, plots and the HTML report.
+//! Output: atomic files and directories, CSV/JSON, text tables, plots and the HTML report.
 
-//TMP pub mod atomic;
+pub mod atomic;
+pub mod csv;
+pub mod json;
 //TMP pub mod plot;
+pub mod tables;

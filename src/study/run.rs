@@ -1,0 +1,304 @@
+//! From a scenario to a design, a simulated plant, a closed-loop run and its metrics.
+
+use nalgebra::{Complex, DMatrix};
+use serde::Serialize;
+
+use crate::control::{design_surface, AnyLaw, SignLaw, SlidingSurface, Switching, SwitchingGainLaw};
+use crate::error::{Error, Result};
+use crate::linalg::c2d;
+use crate::physics::{exact_frequencies, Plant};
+use crate::scenario::{LawKind, Scenario};
+use crate::sim::{apply_coefficient_change, simulate, Controller, MetricSettings, Metrics, Run, SimPlant, SimSettings, Signals};
+
+/// The design model with its surface.
+#[derive(Debug, Clone)]
+pub struct Designed {
+    /// The design model (built from `[arm]`, `[motor]`, `[model]`).
+    pub plant: Plant,
+    /// The surface designed on it.
+    pub surface: SlidingSurface,
+    /// Exact Euler-Bernoulli frequencies of the same arm, rad/s.
+    pub exact_frequencies: Vec<f64>,
+}
+
+/// Designs the scenario's surface on its design model.
+pub fn design(s: &Scenario) -> Result<Designed> {
+    let plant = Plant::new(s.arm, s.motor, s.model)?;
+    let poles = s.design.resolve(&plant)?;
+    let surface = design_surface(&plant.ss.a, &plant.ss.b, &poles)?;
+    let count = (s.model.modes + 2).max(4);
+    let exact_frequencies = exact_frequencies(&s.arm, s.motor.inertia, count)?;
+    Ok(Designed {
+        plant,
+        surface,
+        exact_frequencies,
+    })
+}
+
+/// The simulated plant: `[arm]`/`[motor]` with `[plant.arm]`/`[plant.motor]` applied, then the
+/// coefficient changes, discretised at the controller period.
+pub fn sim_plant(s: &Scenario) -> Result<SimPlant> {
+    let plant = Plant::new(s.plant_arm()?, s.plant_motor()?, s.model)?;
+    let ss = match &s.plant.coefficient_change {
+        Some(change) => apply_coefficient_change(&plant.ss, change)?,
+        None => plant.ss.clone(),
+    };
+    let discrete = c2d(&ss.a, &ss.b, s.simulation.step)?;
+    Ok(SimPlant {
+        discrete,
+        tip_shape: plant.tip_shape.as_slice().to_vec(),
+    })
+}
+
+/// The law the scenario names, built on the design.
+pub fn build_law(s: &Scenario, d: &Designed) -> Result<AnyLaw> {
+    let switching = match s.control.boundary_layer {
+        Some(width) => Switching::Saturation { width },
+        None => Switching::Sign,
+    };
+    Ok(match s.control.law {
+        LawKind::Sign => AnyLaw::Sign(SignLaw {
+            gain: s.control.gain,
+            switching,
+        }),
+        LawKind::SwitchingGain => {
+            let canon = &d.surface.canonical;
+            let Some(p_inv) = &canon.p_inv else {
+                return Err(Error::IllConditioned {
+                    what: "the canonical transform P (eq. 20) that law 2 switches on".into(),
+                    condition: canon.condition,
+                    limit: crate::control::surface::CANONICAL_CONDITION_LIMIT,
+                    consequence: "law 2 (switching-gain) needs X = P^-1 x; use law = \"sign\" or fewer modes".into(),
+                });
+            };
+            let n = d.plant.n_states();
+            let delta = match &s.control.delta {
+                Some(v) if v.len() != n => {
+                    return Err(Error::DimensionMismatch {
+                        field: "control.delta".into(),
+                        expected: n,
+                        found: v.len(),
+                        why: "one bound per canonical coefficient a_0..a_(n-1)".into(),
+                    })
+                }
+                Some(v) => v.clone(),
+                None => d.surface.char_poly.iter().map(|a| s.control.bound * a.abs()).collect(),
+            };
+            AnyLaw::SwitchingGain(SwitchingGainLaw::new(s.control.gain, delta, switching, p_inv))
+        }
+    })
+}
+
+/// Simulation settings from a scenario.
+pub fn sim_settings(s: &Scenario, keep_signals: bool) -> SimSettings {
+    SimSettings {
+        step: s.simulation.step,
+        duration: s.simulation.duration,
+        record_every: s.output.every,
+        initial_integral: s.control.initial_integral,
+        max_tracking_error: s.simulation.max_tracking_error,
+        max_voltage: s.simulation.max_voltage,
+        keep_signals,
+    }
+}
+
+/// Metric settings from a scenario.
+pub fn metric_settings(s: &Scenario) -> MetricSettings {
+    MetricSettings {
+        target: s.reference.target,
+        reference_settled_at: s.reference.settled_at(),
+        settling_band: s.metrics.settling_band,
+        chattering_cutoff_hz: s.metrics.chattering_cutoff_hz,
+        sliding_band: s.metrics.sliding_band,
+    }
+}
+
+/// One scenario, designed and simulated.
+#[derive(Debug, Clone)]
+pub struct ScenarioRun {
+    /// The design.
+    pub designed: Designed,
+    /// The law's name.
+    pub law: &'static str,
+    /// The recorded run.
+    pub run: Run,
+    /// Its metrics.
+    pub metrics: Metrics,
+}
+
+/// Designs, builds the plant and the law, simulates and computes the metrics.
+pub fn run_scenario(s: &Scenario) -> Result<ScenarioRun> {
+    let designed = design(s)?;
+    run_designed(s, designed)
+}
+
+/// As [`run_scenario`], reusing a design (sweeps whose samples share the design model).
+pub fn run_designed(s: &Scenario, designed: Designed) -> Result<ScenarioRun> {
+    let plant = sim_plant(s)?;
+    let law = build_law(s, &designed)?;
+    let name = crate::control::ControlLaw::name(&law);
+    let mut ctl = Controller::new(
+        &designed.surface,
+        &designed.plant.ss.a,
+        designed.plant.theta_dot_index(),
+        s.reference,
+        law,
+        s.actuator.voltage_limit,
+    );
+    let run = simulate(&plant, &mut ctl, &sim_settings(s, true))?;
+    let metrics = crate::sim::metrics::compute(
+        &Signals {
+            step: run.step,
+            theta: &run.theta,
+            theta_ref: &run.theta_ref,
+            deflection: &run.deflection,
+            u: &run.u,
+            s: &run.s,
+        },
+        &metric_settings(s),
+    )?;
+    Ok(ScenarioRun {
+        designed,
+        law: name,
+        run,
+        metrics,
+    })
+}
+
+/// The design numbers as `flexlink design --json` prints them.
+#[derive(Debug, Clone, Serialize)]
+pub struct DesignReport {
+    /// Number of states.
+    pub n_states: usize,
+    /// Number of assumed modes.
+    pub n_modes: usize,
+    /// M of eq. 9.
+    pub mass_matrix: Vec<Vec<f64>>,
+    /// K of eq. 9.
+    pub stiffness_matrix: Vec<Vec<f64>>,
+    /// A0 of eq. 14.
+    pub a0: Vec<Vec<f64>>,
+    /// B0 of eq. 14, as a column.
+    pub b0: Vec<Vec<f64>>,
+    /// C0 of eq. 14 (rows theta and Y_end).
+    pub c0: Vec<Vec<f64>>,
+    /// Open-loop poles `[re, im]`.
+    pub open_loop_poles: Vec<[f64; 2]>,
+    /// Open-loop flexible modes: frequency (Hz) and damping ratio.
+    pub open_loop_modes: Vec<crate::physics::plant::OpenLoopMode>,
+    /// Undamped flexible-mode frequencies with the hub free (from M and K), Hz.
+    pub natural_frequencies_hz: Vec<f64>,
+    /// Exact Euler-Bernoulli frequencies of the same arm on its hub, Hz.
+    pub exact_frequencies_hz: Vec<f64>,
+    /// a_0..a_(n-1) of eq. 20.
+    pub char_poly: Vec<f64>,
+    /// cond(P) of eq. 20.
+    pub canonical_condition: f64,
+    /// Why the canonical quantities are unavailable (null when available).
+    pub canonical_unavailable: Option<String>,
+    /// Largest relative difference between the canonical and physical routes (null if the
+    /// canonical route is unavailable).
+    pub route_agreement: Option<f64>,
+    /// Controllability figures.
+    pub controllability: crate::linalg::Controllability,
+    /// Desired poles `[re, im]`.
+    pub requested_poles: Vec<[f64; 2]>,
+    /// Desired polynomial c_0..c_(n-1).
+    pub desired_poly: Vec<f64>,
+    /// sigma in canonical coordinates (null if unavailable).
+    pub sigma: Option<Vec<f64>>,
+    /// lambda.
+    pub lambda: f64,
+    /// sigma_x = sigma P^-1.
+    pub sigma_x: Vec<f64>,
+    /// Equivalent state feedback F.
+    pub feedback: Vec<f64>,
+    /// Achieved poles of the sliding dynamics `[re, im]`.
+    pub closed_loop_poles: Vec<[f64; 2]>,
+    /// Largest relative pole error.
+    pub max_pole_error: f64,
+    /// Condition number of the surface system.
+    pub surface_condition: f64,
+}
+
+fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
+}
+
+fn pairs(p: &[Complex<f64>]) -> Vec<[f64; 2]> {
+    p.iter().map(|z| [z.re, z.im]).collect()
+}
+
+const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
+
+impl DesignReport {
+    /// Collects the report from a design.
+    pub fn new(d: &Designed) -> Self {
+        let p = &d.plant;
+        let s = &d.surface;
+        Self {
+            n_states: p.n_states(),
+            n_modes: p.n_modes(),
+            mass_matrix: rows(&p.mass),
+            stiffness_matrix: rows(&p.stiffness),
+            a0: rows(&p.ss.a),
+            b0: p.ss.b.iter().map(|v| vec![*v]).collect(),
+            c0: rows(&p.ss.c),
+            open_loop_poles: pairs(&p.poles()),
+            open_loop_modes: p.open_loop_modes(),
+            natural_frequencies_hz: p.natural_frequencies().iter().map(|w| w / TWO_PI).collect(),
+            exact_frequencies_hz: d.exact_frequencies.iter().map(|w| w / TWO_PI).collect(),
+            char_poly: s.char_poly.clone(),
+            canonical_condition: s.canonical.condition,
+            canonical_unavailable: s.canonical.unavailable.clone(),
+            route_agreement: s.canonical.agreement,
+            controllability: s.controllability.clone(),
+            requested_poles: pairs(&s.requested_poles),
+            desired_poly: s.desired_poly.clone(),
+            sigma: s.canonical.sigma.clone(),
+            lambda: s.lambda,
+            sigma_x: s.sigma_x.iter().copied().collect(),
+            feedback: s.feedback.iter().copied().collect(),
+            closed_loop_poles: pairs(&s.closed_loop_poles),
+            max_pole_error: s.max_pole_error,
+            surface_condition: s.surface_condition,
+        }
+    }
+}
+
+/// `summary.json` of one simulation.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummary<'a> {
+    /// The scenario with every default filled in.
+    pub scenario: &'a Scenario,
+    /// The design numbers.
+    pub design: DesignReport,
+    /// The law's name.
+    pub law: &'static str,
+    /// The metrics (null where undefined).
+    pub metrics: &'a Metrics,
+    /// Whether the run diverged.
+    pub diverged: bool,
+    /// When divergence was detected, s.
+    pub diverged_at: Option<f64>,
+    /// When the run ended, s.
+    pub t_end: f64,
+    /// Number of controller samples executed.
+    pub samples: usize,
+}
+
+impl<'a> RunSummary<'a> {
+    /// Collects the summary.
+    pub fn new(scenario: &'a Scenario, r: &'a ScenarioRun) -> Self {
+        Self {
+            scenario,
+            design: DesignReport::new(&r.designed),
+            law: r.law,
+            metrics: &r.metrics,
+            diverged: r.run.diverged,
+            diverged_at: r.run.diverged_at,
+            t_end: r.run.t_end,
+            samples: r.run.samples,
+        }
+    }
+}
