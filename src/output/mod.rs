@@ -3,5 +3,5 @@
 pub mod atomic;
 pub mod csv;
 pub mod json;
-//TMP pub mod plot;
+pub mod plot;
 pub mod tables;

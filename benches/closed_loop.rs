@@ -1,0 +1,2 @@
+// Placeholder until the benchmark suite lands (helper-4 owns this file).
+fn main() {}
