@@ -45,15 +45,15 @@ pub enum Error {
     /// The pair (A, B) is not controllable to working precision.
     #[error(
         "the model is not controllable: controllability rank {rank} of {n} \
-         (smallest relative singular value {smallest_sv:.3e} below tolerance {tolerance:.1e})"
+         (smallest staircase step {margin:.3e} relative to ||[A b]||, tolerance {tolerance:.1e})"
     )]
     NotControllable {
-        /// Numerical rank of the controllability matrix.
+        /// Dimension of the controllable subspace (staircase rank).
         rank: usize,
         /// Number of states.
         n: usize,
-        /// Smallest singular value divided by the largest.
-        smallest_sv: f64,
+        /// Smallest step of the controller-Hessenberg staircase relative to ||[A b]||.
+        margin: f64,
         /// Tolerance used for the rank decision.
         tolerance: f64,
     },
@@ -121,7 +121,11 @@ pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
     /// Builds an [`Error::InvalidParameter`].
-    pub fn invalid(field: impl Into<String>, value: impl ToString, allowed: impl Into<String>) -> Self {
+    pub fn invalid(
+        field: impl Into<String>,
+        value: impl ToString,
+        allowed: impl Into<String>,
+    ) -> Self {
         Error::InvalidParameter {
             field: field.into(),
             value: value.to_string(),
@@ -138,12 +142,23 @@ impl Error {
     }
 }
 
+/// Formats a number as a user would write it: plain for ordinary magnitudes, exponent form for
+/// very small or large ones (`1e-9`, not `0.000000001`).
+pub fn num(v: f64) -> String {
+    let a = v.abs();
+    if v.is_finite() && a != 0.0 && !(1e-4..1e6).contains(&a) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
+}
+
 /// Checks that `value` is finite and strictly positive.
 pub(crate) fn require_positive(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(Error::invalid(field, value, "must be finite and > 0"))
+        Err(Error::invalid(field, num(value), "must be finite and > 0"))
     }
 }
 
@@ -152,7 +167,7 @@ pub(crate) fn require_non_negative(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(Error::invalid(field, value, "must be finite and >= 0"))
+        Err(Error::invalid(field, num(value), "must be finite and >= 0"))
     }
 }
 
@@ -161,6 +176,6 @@ pub(crate) fn require_fraction(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 && value <= 1.0 {
         Ok(())
     } else {
-        Err(Error::invalid(field, value, "must be in (0, 1]"))
+        Err(Error::invalid(field, num(value), "must be in (0, 1]"))
     }
 }

@@ -12,7 +12,11 @@ use flexlink::scenario::Scenario;
 use flexlink::study::{self, DesignReport, RunSummary};
 
 #[derive(Parser)]
-#[command(name = "flexlink", version, about = "PI sliding-mode control of a flexible single-link arm (Rachidi & Bououlid Idrissi, 2014)")]
+#[command(
+    name = "flexlink",
+    version,
+    about = "PI sliding-mode control of a flexible single-link arm (Rachidi & Bououlid Idrissi, 2014)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -95,11 +99,21 @@ fn load(path: Option<&Path>) -> Result<Scenario> {
     })
 }
 
+fn origin(path: Option<&Path>) -> String {
+    match path {
+        Some(p) => format!("scenario {}", p.display()),
+        None => "built-in paper scenario".to_string(),
+    }
+}
+
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Design { scenario, json }) => {
             let s = load(scenario.as_deref())?;
-            let d = study::design(&s)?;
+            let d = study::design(&s).with_context(|| origin(scenario.as_deref()))?;
+            // The law is built too, so that a law the design cannot carry (law 2 on an
+            // ill-conditioned canonical form) is reported here rather than at simulation time.
+            study::run::build_law(&s, &d).with_context(|| origin(scenario.as_deref()))?;
             warn_conditioning(&d);
             let report = DesignReport::new(&d);
             if json {
@@ -116,7 +130,7 @@ fn run(cli: Cli) -> Result<()> {
         }) => {
             let s = load(Some(&scenario))?;
             check_output_dir(&output)?;
-            let r = study::run_scenario(&s)?;
+            let r = study::run_scenario(&s).with_context(|| origin(Some(&scenario)))?;
             warn_conditioning(&r.designed);
             let mut stage = Staging::new(&output)?;
             if !summary_only {

@@ -191,7 +191,9 @@ impl Scenario {
             path: origin.to_string(),
             message: crate::study::diagnostics::describe_toml_error(&e, text),
         })?;
-        scenario.validate().map_err(|e| crate::study::diagnostics::locate(e, text, origin))?;
+        scenario
+            .validate()
+            .map_err(|e| crate::study::diagnostics::locate(e, text, origin))?;
         Ok(scenario)
     }
 
@@ -217,31 +219,66 @@ impl Scenario {
         self.motor.validate("motor")?;
         let max = crate::physics::basis::MAX_MODES;
         if !(1..=max).contains(&self.model.modes) {
-            return Err(Error::invalid("model.modes", self.model.modes, format!("must be an integer from 1 to {max}")));
+            return Err(Error::invalid(
+                "model.modes",
+                self.model.modes,
+                format!("must be an integer from 1 to {max}"),
+            ));
         }
         self.reference.validate()?;
         let c = &self.control;
         if !(c.gain.is_finite() && c.gain >= 0.0) {
-            return Err(Error::invalid("control.gain", c.gain, "must be finite and >= 0"));
+            return Err(Error::invalid(
+                "control.gain",
+                c.gain,
+                "must be finite and >= 0",
+            ));
         }
         if !(c.bound.is_finite() && c.bound >= 0.0) {
-            return Err(Error::invalid("control.bound", c.bound, "must be finite and >= 0"));
+            return Err(Error::invalid(
+                "control.bound",
+                c.bound,
+                "must be finite and >= 0",
+            ));
         }
         if let Some(d) = &c.delta {
             for (i, v) in d.iter().enumerate() {
                 if !(v.is_finite() && *v >= 0.0) {
-                    return Err(Error::invalid(format!("control.delta[{i}]"), v, "must be finite and >= 0"));
+                    return Err(Error::invalid(
+                        format!("control.delta[{i}]"),
+                        v,
+                        "must be finite and >= 0",
+                    ));
                 }
+            }
+        }
+        if let (Some(d), LawKind::SwitchingGain) = (&c.delta, c.law) {
+            let n = 2 * (self.model.modes + 1) + usize::from(self.model.inductance);
+            if d.len() != n {
+                return Err(Error::DimensionMismatch {
+                    field: "control.delta".into(),
+                    expected: n,
+                    found: d.len(),
+                    why: "one bound per canonical coefficient a_0..a_(n-1)".into(),
+                });
             }
         }
         if let Some(phi) = c.boundary_layer {
             if !(phi.is_finite() && phi > 0.0) {
-                return Err(Error::invalid("control.boundary_layer", phi, "must be finite and > 0"));
+                return Err(Error::invalid(
+                    "control.boundary_layer",
+                    phi,
+                    "must be finite and > 0",
+                ));
             }
         }
         if let Some(v) = self.actuator.voltage_limit {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::invalid("actuator.voltage_limit", v, "must be finite and > 0"));
+                return Err(Error::invalid(
+                    "actuator.voltage_limit",
+                    v,
+                    "must be finite and > 0",
+                ));
             }
         }
         let s = &self.simulation;
@@ -250,24 +287,38 @@ impl Scenario {
         if s.step >= s.duration {
             return Err(Error::invalid(
                 "simulation.step",
-                s.step,
-                format!("must be smaller than simulation.duration = {}", s.duration),
+                crate::error::num(s.step),
+                format!(
+                    "must be smaller than simulation.duration = {}",
+                    crate::error::num(s.duration)
+                ),
             ));
         }
         if s.step < 1e-7 {
-            return Err(Error::invalid("simulation.step", s.step, "must be at least 1e-7 s (10 MHz); smaller steps only add rounding"));
+            return Err(Error::invalid(
+                "simulation.step",
+                crate::error::num(s.step),
+                "must be at least 1e-7 s (10 MHz); smaller steps only add rounding",
+            ));
         }
         if s.duration / s.step > 1e9 {
             return Err(Error::invalid(
                 "simulation.duration",
                 s.duration,
-                format!("gives {:.1e} steps of {} s; at most 1e9 are allowed", s.duration / s.step, s.step),
+                format!(
+                    "gives {:.1e} steps of {} s; at most 1e9 are allowed",
+                    s.duration / s.step,
+                    crate::error::num(s.step)
+                ),
             ));
         }
         crate::error::require_positive("simulation.max_tracking_error", s.max_tracking_error)?;
         crate::error::require_positive("simulation.max_voltage", s.max_voltage)?;
         crate::error::require_positive("metrics.settling_band", self.metrics.settling_band)?;
-        crate::error::require_positive("metrics.chattering_cutoff_hz", self.metrics.chattering_cutoff_hz)?;
+        crate::error::require_positive(
+            "metrics.chattering_cutoff_hz",
+            self.metrics.chattering_cutoff_hz,
+        )?;
         crate::error::require_positive("metrics.sliding_band", self.metrics.sliding_band)?;
         if self.output.every == 0 {
             return Err(Error::invalid("output.every", 0, "must be an integer >= 1"));
@@ -279,12 +330,33 @@ impl Scenario {
                     field: "plant.coefficient_change".into(),
                     expected: n,
                     found: change.len(),
-                    why: format!("one relative change per coefficient a_0..a_{} of the {n}-state model", n - 1),
+                    why: format!(
+                        "one relative change per coefficient a_0..a_{} of the {n}-state model",
+                        n - 1
+                    ),
                 });
             }
         }
         self.plant_arm()?.validate("plant.arm")?;
         self.plant_motor()?.validate("plant.motor")?;
+        if let Some(change) = &self.plant.coefficient_change {
+            for (i, c) in change.iter().enumerate() {
+                if !c.is_finite() {
+                    return Err(Error::invalid(
+                        format!("plant.coefficient_change[{i}]"),
+                        c,
+                        "must be finite",
+                    ));
+                }
+            }
+        }
+        // The poles are checked here, on the design model (microseconds), so that their errors
+        // carry the file's line and column. An uncontrollable model is reported by the design
+        // itself, with its rank, which explains more than a pole-shaping error would.
+        let plant = crate::physics::Plant::new(self.arm, self.motor, self.model)?;
+        if crate::linalg::controllability(&plant.ss.a, &plant.ss.b).is_controllable() {
+            self.design.resolve(&plant)?;
+        }
         if self.sweep.is_some() {
             crate::study::sweep::SweepSpec::from_scenario(self)?;
         }
@@ -301,13 +373,20 @@ where
     let Some(over) = over else {
         return Ok(base.clone());
     };
-    let mut table = toml::Table::try_from(base).map_err(|e| Error::invalid(field, "(table)", e.to_string()))?;
+    let mut table =
+        toml::Table::try_from(base).map_err(|e| Error::invalid(field, "(table)", e.to_string()))?;
     for (k, v) in over {
         table.insert(k.clone(), v.clone());
     }
     toml::Value::Table(table)
         .try_into()
-        .map_err(|e: toml::de::Error| Error::invalid(field, "(table)", e.message().to_string()))
+        .map_err(|e: toml::de::Error| {
+            let msg = e.message().trim().to_string();
+            let hint = crate::study::diagnostics::suggestion(&msg)
+                .map(|s| format!(" (did you mean `{s}`?)"))
+                .unwrap_or_default();
+            Error::invalid(field, "(table)", format!("{msg}{hint}"))
+        })
 }
 
 #[cfg(test)]
@@ -324,21 +403,36 @@ mod tests {
 
     #[test]
     fn unknown_keys_and_bad_values_are_refused() {
-        let e = Scenario::from_toml("[arm]\nlenght = 0.4\n", "f.toml").unwrap_err().to_string();
+        let e = Scenario::from_toml("[arm]\nlenght = 0.4\n", "f.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("lenght") && e.contains("f.toml"), "{e}");
-        let e = Scenario::from_toml("[simulation]\nstep = 1.0\nduration = 0.5\n", "f.toml").unwrap_err().to_string();
+        let e = Scenario::from_toml("[simulation]\nstep = 1.0\nduration = 0.5\n", "f.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("simulation.step"), "{e}");
-        let e = Scenario::from_toml("[plant]\ncoefficient_change = [0.1]\n", "f.toml").unwrap_err().to_string();
-        assert!(e.contains("plant.coefficient_change") && e.contains("expected 6"), "{e}");
+        let e = Scenario::from_toml("[plant]\ncoefficient_change = [0.1]\n", "f.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("plant.coefficient_change") && e.contains("expected 6"),
+            "{e}"
+        );
     }
 
     #[test]
     fn plant_overrides_apply_to_the_simulated_plant_only() {
-        let s = Scenario::from_toml("[plant.arm]\npayload_mass = 0.1\n[plant.motor]\ninertia = 3e-3\n", "f").unwrap();
+        let s = Scenario::from_toml(
+            "[plant.arm]\npayload_mass = 0.1\n[plant.motor]\ninertia = 3e-3\n",
+            "f",
+        )
+        .unwrap();
         assert_eq!(s.arm.payload_mass, 0.0);
         assert_eq!(s.plant_arm().unwrap().payload_mass, 0.1);
         assert_eq!(s.plant_motor().unwrap().inertia, 3e-3);
-        let e = Scenario::from_toml("[plant.arm]\nmass = 0.1\n", "f").unwrap_err().to_string();
+        let e = Scenario::from_toml("[plant.arm]\nmass = 0.1\n", "f")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("mass"), "{e}");
     }
 }

@@ -103,7 +103,12 @@ impl SwitchingGainLaw {
     pub fn new(gain: f64, delta: Vec<f64>, switching: Switching, p_inv: &DMatrix<f64>) -> Self {
         let n = p_inv.nrows();
         let p_inv = (0..n * n).map(|k| p_inv[(k / n, k % n)]).collect();
-        Self { gain, delta, switching, p_inv }
+        Self {
+            gain,
+            delta,
+            switching,
+            p_inv,
+        }
     }
 
     /// The state-dependent gain of eq. 36 at state x: `M + sum delta_(i-1) |X_i|`.
@@ -171,15 +176,30 @@ mod tests {
     /// NOTES.md item 7: law 2 equals law 1 with the gain of eq. 36, at every state and s.
     #[test]
     fn law_2_is_law_1_with_the_eq_36_gain() {
-        let p_inv = DMatrix::from_fn(4, 4, |i, j| ((i * 7 + j * 3) % 5) as f64 - 2.0 + if i == j { 5.0 } else { 0.0 });
+        let p_inv = DMatrix::from_fn(4, 4, |i, j| {
+            ((i * 7 + j * 3) % 5) as f64 - 2.0 + if i == j { 5.0 } else { 0.0 }
+        });
         let delta = vec![0.0, 0.3, 1.7, 0.05];
         let mut law2 = SwitchingGainLaw::new(0.001, delta, Switching::Sign, &p_inv);
         for k in 0..50 {
-            let x: Vec<f64> = (0..4).map(|j| ((k * 13 + j * 29) % 17) as f64 - 8.0).collect();
+            let x: Vec<f64> = (0..4)
+                .map(|j| ((k * 13 + j * 29) % 17) as f64 - 8.0)
+                .collect();
             let s = ((k * 11) % 7) as f64 - 3.0;
-            let input = LawInput { s, u_eq: 0.37, x: &x };
-            let mut law1 = SignLaw { gain: law2.equivalent_gain(&x), switching: Switching::Sign };
-            assert_relative_eq!(law2.control(&input), law1.control(&input), max_relative = 1e-14);
+            let input = LawInput {
+                s,
+                u_eq: 0.37,
+                x: &x,
+            };
+            let mut law1 = SignLaw {
+                gain: law2.equivalent_gain(&x),
+                switching: Switching::Sign,
+            };
+            assert_relative_eq!(
+                law2.control(&input),
+                law1.control(&input),
+                max_relative = 1e-14
+            );
         }
     }
 

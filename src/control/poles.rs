@@ -66,10 +66,17 @@ impl PoleSpec {
         let n = plant.n_states();
         let scale = self.scale.unwrap_or(1.0);
         if !(scale.is_finite() && scale > 0.0) {
-            return Err(Error::invalid("design.scale", scale, "must be finite and > 0"));
+            return Err(Error::invalid(
+                "design.scale",
+                scale,
+                "must be finite and > 0",
+            ));
         }
         let poles = if let Some(explicit) = &self.poles {
-            if self.rigid.is_some() || self.mode_damping.is_some() || self.mode_frequency_scale.is_some() {
+            if self.rigid.is_some()
+                || self.mode_damping.is_some()
+                || self.mode_frequency_scale.is_some()
+            {
                 return Err(Error::invalid(
                     "design.poles",
                     "given together with rigid/mode_damping/mode_frequency_scale",
@@ -84,7 +91,10 @@ impl PoleSpec {
                     why: format!("one pole per state of the {}-state model", n),
                 });
             }
-            explicit.iter().map(|[re, im]| Complex::new(*re, *im)).collect()
+            explicit
+                .iter()
+                .map(|[re, im]| Complex::new(*re, *im))
+                .collect()
         } else {
             self.shaped(plant)?
         };
@@ -116,28 +126,53 @@ impl PoleSpec {
         }
         for (i, r) in rigid.iter().enumerate() {
             if !(r.is_finite() && *r < 0.0) {
-                return Err(Error::invalid(format!("design.rigid[{i}]"), r, "must be finite and < 0"));
+                return Err(Error::invalid(
+                    format!("design.rigid[{i}]"),
+                    r,
+                    "must be finite and < 0",
+                ));
             }
         }
-        let damping = per_mode(&self.mode_damping, "design.mode_damping", nm, default_damping)?;
-        let fscale = per_mode(&self.mode_frequency_scale, "design.mode_frequency_scale", nm, default_frequency_scale)?;
+        let damping = per_mode(
+            &self.mode_damping,
+            "design.mode_damping",
+            nm,
+            default_damping,
+        )?;
+        let fscale = per_mode(
+            &self.mode_frequency_scale,
+            "design.mode_frequency_scale",
+            nm,
+            default_frequency_scale,
+        )?;
         let w = plant.natural_frequencies();
         let mut poles: Vec<Complex<f64>> = rigid.iter().map(|r| Complex::new(*r, 0.0)).collect();
         for i in 0..nm {
             let z = damping[i];
             if !(z.is_finite() && z > 0.0 && z < 1.0) {
-                return Err(Error::invalid(format!("design.mode_damping[{i}]"), z, "must be in (0, 1)"));
+                return Err(Error::invalid(
+                    format!("design.mode_damping[{i}]"),
+                    z,
+                    "must be in (0, 1)",
+                ));
             }
             let s = fscale[i];
             if !(s.is_finite() && s > 0.0) {
-                return Err(Error::invalid(format!("design.mode_frequency_scale[{i}]"), s, "must be finite and > 0"));
-            }
-            let wn = w.get(i).copied().unwrap_or(0.0) * s;
-            if !(wn > 0.0) {
                 return Err(Error::invalid(
                     format!("design.mode_frequency_scale[{i}]"),
                     s,
-                    format!("mode {} has no positive open-loop frequency to scale", i + 1),
+                    "must be finite and > 0",
+                ));
+            }
+            let wn = w.get(i).copied().unwrap_or(0.0) * s;
+            if wn.is_nan() || wn <= 0.0 {
+                return Err(Error::invalid(
+                    format!("design.mode_frequency_scale[{i}]"),
+                    s,
+                    format!(
+                        "mode {} has no positive open-loop frequency to scale",
+                        i + 1
+                    ),
                 ));
             }
             let wd = wn * (1.0 - z * z).sqrt();
@@ -148,7 +183,12 @@ impl PoleSpec {
     }
 }
 
-fn per_mode(v: &Option<Vec<f64>>, field: &str, n: usize, default: fn(usize) -> f64) -> Result<Vec<f64>> {
+fn per_mode(
+    v: &Option<Vec<f64>>,
+    field: &str,
+    n: usize,
+    default: fn(usize) -> f64,
+) -> Result<Vec<f64>> {
     match v {
         Some(v) if v.len() != n => Err(Error::DimensionMismatch {
             field: field.into(),

@@ -62,10 +62,16 @@ impl ReferenceSpec {
     /// Checks the fields used by the chosen kind.
     pub fn validate(&self) -> Result<()> {
         if !self.target.is_finite() {
-            return Err(Error::invalid("reference.target", self.target, "must be finite"));
+            return Err(Error::invalid(
+                "reference.target",
+                self.target,
+                "must be finite",
+            ));
         }
         match self.kind {
-            ReferenceKind::FirstOrder => crate::error::require_positive("reference.time_constant", self.time_constant),
+            ReferenceKind::FirstOrder => {
+                crate::error::require_positive("reference.time_constant", self.time_constant)
+            }
             _ => {
                 crate::error::require_positive("reference.move_time", self.move_time)?;
                 crate::error::require_non_negative("reference.start_time", self.start_time)
@@ -103,9 +109,16 @@ impl ReferenceSpec {
                 if r <= 0.0 {
                     RefPoint::default()
                 } else if r >= 1.0 {
-                    RefPoint { theta: c, ..Default::default() }
+                    RefPoint {
+                        theta: c,
+                        ..Default::default()
+                    }
                 } else {
-                    RefPoint { theta: c * r, theta_dot: c / tm, theta_ddot: 0.0 }
+                    RefPoint {
+                        theta: c * r,
+                        theta_dot: c / tm,
+                        theta_ddot: 0.0,
+                    }
                 }
             }
         }
@@ -129,13 +142,31 @@ mod tests {
     /// Central differences of theta and theta' reproduce theta' and theta'' (all kinds).
     #[test]
     fn derivatives_are_consistent() {
-        for kind in [ReferenceKind::FirstOrder, ReferenceKind::Quintic, ReferenceKind::Ramp] {
-            let r = ReferenceSpec { kind, start_time: 0.3, ..Default::default() };
+        for kind in [
+            ReferenceKind::FirstOrder,
+            ReferenceKind::Quintic,
+            ReferenceKind::Ramp,
+        ] {
+            let r = ReferenceSpec {
+                kind,
+                start_time: 0.3,
+                ..Default::default()
+            };
             let h = 1e-6;
             for t in [0.1, 0.7, 1.3, 2.0, 3.5] {
                 let (a, b, c) = (r.eval(t - h), r.eval(t), r.eval(t + h));
-                assert_relative_eq!((c.theta - a.theta) / (2.0 * h), b.theta_dot, epsilon = 1e-6, max_relative = 1e-6);
-                assert_relative_eq!((c.theta_dot - a.theta_dot) / (2.0 * h), b.theta_ddot, epsilon = 1e-4, max_relative = 1e-5);
+                assert_relative_eq!(
+                    (c.theta - a.theta) / (2.0 * h),
+                    b.theta_dot,
+                    epsilon = 1e-6,
+                    max_relative = 1e-6
+                );
+                assert_relative_eq!(
+                    (c.theta_dot - a.theta_dot) / (2.0 * h),
+                    b.theta_ddot,
+                    epsilon = 1e-4,
+                    max_relative = 1e-5
+                );
             }
             assert_relative_eq!(r.eval(1e3).theta, r.target, max_relative = 1e-12);
         }
@@ -147,8 +178,16 @@ mod tests {
         // theta_r' = (theta_c - theta_r) / tau at every t.
         for t in [0.0, 0.2, 1.0] {
             let p = r.eval(t);
-            assert_relative_eq!(p.theta_dot, (r.target - p.theta) / r.time_constant, max_relative = 1e-12);
+            assert_relative_eq!(
+                p.theta_dot,
+                (r.target - p.theta) / r.time_constant,
+                max_relative = 1e-12
+            );
         }
-        assert_relative_eq!(r.eval(r.settled_at()).theta, 0.98 * r.target, max_relative = 1e-12);
+        assert_relative_eq!(
+            r.eval(r.settled_at()).theta,
+            0.98 * r.target,
+            max_relative = 1e-12
+        );
     }
 }

@@ -72,14 +72,18 @@ pub struct SlidingSurface {
 ///
 /// Errors: not controllable (with the rank), placement error above [`PLACEMENT_TOLERANCE`],
 /// or a singular surface system (a transmission zero at s = 0).
-pub fn design_surface(a: &DMatrix<f64>, b: &DVector<f64>, poles: &[Complex<f64>]) -> Result<SlidingSurface> {
+pub fn design_surface(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    poles: &[Complex<f64>],
+) -> Result<SlidingSurface> {
     let n = a.nrows();
     let controllability = linalg::controllability(a, b);
     if !controllability.is_controllable() {
         return Err(Error::NotControllable {
             rank: controllability.rank,
             n,
-            smallest_sv: controllability.margin,
+            margin: controllability.margin,
             tolerance: controllability.tolerance,
         });
     }
@@ -101,7 +105,11 @@ pub fn design_surface(a: &DMatrix<f64>, b: &DVector<f64>, poles: &[Complex<f64>]
     rhs.rows_mut(0, n).copy_from(&feedback);
     rhs[n] = 1.0;
     let surface_condition = linalg::condition_number(&m);
-    let sol = m.clone().lu().solve(&rhs).filter(|s| s.iter().all(|v| v.is_finite()));
+    let sol = m
+        .clone()
+        .lu()
+        .solve(&rhs)
+        .filter(|s| s.iter().all(|v| v.is_finite()));
     let sol = match sol {
         Some(s) if surface_condition < 1.0 / f64::EPSILON => s,
         _ => {
@@ -182,7 +190,8 @@ fn canonical_route(
     let sigma_row = nalgebra::RowDVector::from_row_slice(&sigma);
     let sigma_x_c = (sigma_row * &p_inv).transpose();
     let scale = sigma_x.amax().max(f64::MIN_POSITIVE);
-    let agreement = ((&sigma_x_c - sigma_x).amax() / scale).max((lambda_c - lambda).abs() / lambda.abs().max(f64::MIN_POSITIVE));
+    let agreement = ((&sigma_x_c - sigma_x).amax() / scale)
+        .max((lambda_c - lambda).abs() / lambda.abs().max(f64::MIN_POSITIVE));
     CanonicalRoute {
         condition: rf.condition,
         sigma: Some(sigma),
@@ -241,7 +250,11 @@ mod tests {
                 };
                 let poles = spec.resolve(&p).unwrap();
                 let s = design_surface(&p.ss.a, &p.ss.b, &poles).unwrap();
-                assert!(s.max_pole_error < 1e-7, "{basis:?} {modes}: {}", s.max_pole_error);
+                assert!(
+                    s.max_pole_error < 1e-7,
+                    "{basis:?} {modes}: {}",
+                    s.max_pole_error
+                );
                 assert_relative_eq!(s.sigma_x.dot(&p.ss.b), 1.0, max_relative = 1e-9);
                 // The surface dynamics: sigma_x A0 + lambda e1^T = F^T.
                 let f = p.ss.a.transpose() * &s.sigma_x;
@@ -249,7 +262,11 @@ mod tests {
                 f[0] += s.lambda;
                 assert!((f - &s.feedback).amax() < 1e-7 * s.feedback.amax());
                 if modes >= 3 {
-                    assert!(s.canonical.unavailable.is_some(), "{basis:?} {modes}: cond {}", s.canonical.condition);
+                    assert!(
+                        s.canonical.unavailable.is_some(),
+                        "{basis:?} {modes}: cond {}",
+                        s.canonical.condition
+                    );
                 }
             }
         }

@@ -79,11 +79,7 @@ mod tests {
     #[test]
     fn a_well_conditioned_system_maps_to_its_companion_form() {
         // A mass-spring-damper pair with distinct poles; small enough that P is well conditioned.
-        let a = DMatrix::from_row_slice(
-            3,
-            3,
-            &[0.0, 1.0, 0.0, -2.0, -0.5, 1.0, 0.3, 0.0, -1.5],
-        );
+        let a = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, -2.0, -0.5, 1.0, 0.3, 0.0, -1.5]);
         let b = DVector::from_column_slice(&[0.0, 1.0, 0.5]);
         let f = reachable_form(&a, &b);
         let pinv = f.p_inv.clone().unwrap();

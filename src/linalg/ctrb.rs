@@ -51,7 +51,9 @@ impl Controllability {
 /// Tests controllability of (A, b) through the controller-Hessenberg (staircase) form.
 pub fn controllability(a: &DMatrix<f64>, b: &DVector<f64>) -> Controllability {
     let n = a.nrows();
-    let scale = (a.norm_squared() + b.norm_squared()).sqrt().max(f64::MIN_POSITIVE);
+    let scale = (a.norm_squared() + b.norm_squared())
+        .sqrt()
+        .max(f64::MIN_POSITIVE);
     let f = ControllerHessenberg::new(a, b);
     let steps: Vec<f64> = std::iter::once(f.beta)
         .chain(f.subdiagonal())
@@ -85,7 +87,10 @@ mod tests {
         let b = DVector::from_column_slice(&[0.0, 1.0]);
         let c = controllability(&a, &b);
         assert!(c.is_controllable());
-        assert_eq!(ctrb(&a, &b), DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 1.0, 0.0]));
+        assert_eq!(
+            ctrb(&a, &b),
+            DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 1.0, 0.0])
+        );
     }
 
     #[test]

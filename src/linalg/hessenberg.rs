@@ -60,7 +60,9 @@ impl ControllerHessenberg {
     /// The subdiagonal entries `H[k+1, k]`, k = 0 .. n-2.
     pub fn subdiagonal(&self) -> Vec<f64> {
         let n = self.h.nrows();
-        (0..n.saturating_sub(1)).map(|k| self.h[(k + 1, k)]).collect()
+        (0..n.saturating_sub(1))
+            .map(|k| self.h[(k + 1, k)])
+            .collect()
     }
 }
 

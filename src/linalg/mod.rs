@@ -21,8 +21,17 @@ pub use statespace::StateSpace;
 pub use zoh::{c2d, Discrete};
 
 /// 2-norm condition number of a square matrix from its singular values (infinite if singular).
+///
+/// Infinite too if the SVD does not converge within its iteration budget.
 pub fn condition_number(m: &nalgebra::DMatrix<f64>) -> f64 {
-    let sv = m.clone().singular_values();
+    if m.iter().any(|v| !v.is_finite()) {
+        return f64::INFINITY;
+    }
+    let budget = statespace::ITERATIONS_PER_DIMENSION * m.nrows().max(1);
+    let Some(svd) = nalgebra::SVD::try_new(m.clone(), false, false, f64::EPSILON, budget) else {
+        return f64::INFINITY;
+    };
+    let sv = svd.singular_values;
     let max = sv.max();
     let min = sv.min();
     if min > 0.0 && max.is_finite() {

@@ -6,7 +6,7 @@ use serde::Serialize;
 use super::ctrb::controllability;
 use super::hessenberg::ControllerHessenberg;
 use super::poly::match_poles;
-use super::statespace::eigenvalues;
+use super::statespace::try_eigenvalues;
 use crate::error::{Error, Result};
 
 /// Relative tolerance within which two poles count as a conjugate pair.
@@ -60,7 +60,7 @@ pub fn place(a: &DMatrix<f64>, b: &DVector<f64>, poles: &[Complex<f64>]) -> Resu
         return Err(Error::NotControllable {
             rank: test.rank,
             n,
-            smallest_sv: test.margin,
+            margin: test.margin,
             tolerance: test.tolerance,
         });
     }
@@ -68,7 +68,7 @@ pub fn place(a: &DMatrix<f64>, b: &DVector<f64>, poles: &[Complex<f64>]) -> Resu
     let kh = hessenberg_gain(&f, &factors)?;
     let gain = &f.q * kh;
     let closed = a - b * gain.transpose();
-    let achieved = eigenvalues(&closed);
+    let achieved = try_eigenvalues(&closed)?;
     let max_relative_error = match_poles(poles, &achieved);
     Ok(Placement {
         gain,
@@ -95,7 +95,11 @@ fn hessenberg_gain(f: &ControllerHessenberg, factors: &[Factor]) -> Result<DVect
         for i in (1..n).rev() {
             let mut acc = Complex::new(0.0, 0.0);
             for j in i..n {
-                let hij = if i == j { h[(i, j)] - p } else { Complex::new(h[(i, j)], 0.0) };
+                let hij = if i == j {
+                    h[(i, j)] - p
+                } else {
+                    Complex::new(h[(i, j)], 0.0)
+                };
                 acc += hij * v[j];
             }
             v[i - 1] = -acc / h[(i, i - 1)];
@@ -117,7 +121,11 @@ fn hessenberg_gain(f: &ControllerHessenberg, factors: &[Factor]) -> Result<DVect
         let mut first = Complex::new(0.0, 0.0);
         for (j, vj) in v.iter_mut().enumerate() {
             *vj /= norm;
-            let hij = if j == 0 { h[(0, 0)] - p } else { Complex::new(h[(0, j)], 0.0) };
+            let hij = if j == 0 {
+                h[(0, 0)] - p
+            } else {
+                Complex::new(h[(0, j)], 0.0)
+            };
             first += hij * *vj;
         }
         let t = first / f.beta;
@@ -134,18 +142,24 @@ fn hessenberg_gain(f: &ControllerHessenberg, factors: &[Factor]) -> Result<DVect
             r += 1;
         }
     }
-    rows.lu().solve(&rhs).filter(|k| k.iter().all(|x| x.is_finite())).ok_or_else(|| Error::Numerical {
-        routine: "place".into(),
-        detail: "the closed-loop eigenvectors are linearly dependent (repeated poles need a \
+    rows.lu()
+        .solve(&rhs)
+        .filter(|k| k.iter().all(|x| x.is_finite()))
+        .ok_or_else(|| Error::Numerical {
+            routine: "place".into(),
+            detail: "the closed-loop eigenvectors are linearly dependent (repeated poles need a \
                  multi-input design or distinct values)"
-            .into(),
-    })
+                .into(),
+        })
 }
 
 enum Factor {
     Real(f64),
     /// s^2 - 2 re s + |p|^2 for the pair re +- i im.
-    Pair { re: f64, abs2: f64 },
+    Pair {
+        re: f64,
+        abs2: f64,
+    },
 }
 
 /// Groups poles into real factors and conjugate pairs, refusing unpaired complex poles.
@@ -154,7 +168,11 @@ fn pair_poles(poles: &[Complex<f64>]) -> Result<Vec<Factor>> {
     let mut out = Vec::with_capacity(poles.len());
     for (i, p) in poles.iter().enumerate() {
         if !p.re.is_finite() || !p.im.is_finite() {
-            return Err(Error::invalid(format!("poles[{i}]"), format!("[{}, {}]", p.re, p.im), "must be finite"));
+            return Err(Error::invalid(
+                format!("poles[{i}]"),
+                format!("[{}, {}]", p.re, p.im),
+                "must be finite",
+            ));
         }
         if used[i] {
             continue;
@@ -169,7 +187,10 @@ fn pair_poles(poles: &[Complex<f64>]) -> Result<Vec<Factor>> {
         match partner {
             Some(j) => {
                 used[j] = true;
-                out.push(Factor::Pair { re: p.re, abs2: p.norm_sqr() });
+                out.push(Factor::Pair {
+                    re: p.re,
+                    abs2: p.norm_sqr(),
+                });
             }
             None => {
                 return Err(Error::invalid(
@@ -207,10 +228,20 @@ mod tests {
         let unpaired = place(&a, &b, &[Complex::new(-1.0, 1.0), Complex::new(-2.0, 0.0)]);
         assert!(unpaired.unwrap_err().to_string().contains("conjugate"));
         let count = place(&a, &b, &[Complex::new(-1.0, 0.0)]);
-        assert!(matches!(count, Err(Error::DimensionMismatch { expected: 2, found: 1, .. })));
+        assert!(matches!(
+            count,
+            Err(Error::DimensionMismatch {
+                expected: 2,
+                found: 1,
+                ..
+            })
+        ));
         let b0 = DVector::from_column_slice(&[1.0, 0.0]);
         let unc = place(&a, &b0, &[Complex::new(-1.0, 0.0), Complex::new(-2.0, 0.0)]);
-        assert!(matches!(unc, Err(Error::NotControllable { rank: 1, n: 2, .. })));
+        assert!(matches!(
+            unc,
+            Err(Error::NotControllable { rank: 1, n: 2, .. })
+        ));
     }
 
     proptest! {

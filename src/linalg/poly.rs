@@ -87,7 +87,15 @@ mod tests {
     fn char_poly_of_a_companion_matrix_returns_its_last_row() {
         let a = [3.0, -2.0, 0.5, 4.0];
         let n = a.len();
-        let m = DMatrix::from_fn(n, n, |i, j| if i + 1 == j { 1.0 } else if i == n - 1 { -a[j] } else { 0.0 });
+        let m = DMatrix::from_fn(n, n, |i, j| {
+            if i + 1 == j {
+                1.0
+            } else if i == n - 1 {
+                -a[j]
+            } else {
+                0.0
+            }
+        });
         for (x, y) in char_poly(&m).iter().zip(a) {
             assert_relative_eq!(*x, y, epsilon = 1e-12, max_relative = 1e-10);
         }
@@ -95,8 +103,16 @@ mod tests {
 
     #[test]
     fn pole_matching_is_order_free() {
-        let r = [Complex::new(-1.0, 1.0), Complex::new(-1.0, -1.0), Complex::new(-5.0, 0.0)];
-        let a = [Complex::new(-5.0, 0.0), Complex::new(-1.0, -1.0), Complex::new(-1.0, 1.0 + 1e-6)];
+        let r = [
+            Complex::new(-1.0, 1.0),
+            Complex::new(-1.0, -1.0),
+            Complex::new(-5.0, 0.0),
+        ];
+        let a = [
+            Complex::new(-5.0, 0.0),
+            Complex::new(-1.0, -1.0),
+            Complex::new(-1.0, 1.0 + 1e-6),
+        ];
         assert_relative_eq!(match_poles(&r, &a), 1e-6 / 2f64.sqrt(), max_relative = 1e-6);
         assert!(match_poles(&r, &a[..2]).is_infinite());
     }

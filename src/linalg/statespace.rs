@@ -35,7 +35,11 @@ impl StateSpace {
                 why: "must match the number of states".into(),
             });
         }
-        if a.iter().chain(b.iter()).chain(c.iter()).any(|v| !v.is_finite()) {
+        if a.iter()
+            .chain(b.iter())
+            .chain(c.iter())
+            .any(|v| !v.is_finite())
+        {
             return Err(Error::Numerical {
                 routine: "StateSpace::new".into(),
                 detail: "the model has non-finite entries".into(),
@@ -60,10 +64,43 @@ impl StateSpace {
 /// The matrix is balanced first ([`balance`]), as LAPACK's `geev` does: the arm's matrices mix
 /// entries from 1e-1 to 1e5, and without balancing the computed eigenvalues of a closed loop lose
 /// about three digits.
+///
+/// If the QR iteration does not converge (see [`try_eigenvalues`]) every entry is NaN, which
+/// every consumer in flexlink treats as a failed computation.
 pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<Complex<f64>> {
-    let mut ev: Vec<Complex<f64>> = balance(a).complex_eigenvalues().iter().copied().collect();
+    try_eigenvalues(a).unwrap_or_else(|_| vec![Complex::new(f64::NAN, f64::NAN); a.nrows()])
+}
+
+/// Iteration budget of the iterative decompositions (Schur, SVD, symmetric eigen) per
+/// dimension. nalgebra's plain constructors iterate without limit, which never ends on some
+/// pathological inputs; ordinary matrices converge in a few iterations per eigenvalue.
+pub const ITERATIONS_PER_DIMENSION: usize = 1000;
+
+/// Eigenvalues as [`eigenvalues`], or an error if the QR iteration does not converge within
+/// [`ITERATIONS_PER_DIMENSION`] iterations per dimension, or if A is not finite.
+pub fn try_eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>> {
+    let n = a.nrows();
+    if a.iter().any(|v| !v.is_finite()) {
+        return Err(Error::Numerical {
+            routine: "eigenvalues".into(),
+            detail: "the matrix has non-finite entries".into(),
+        });
+    }
+    let schur = nalgebra::Schur::try_new(
+        balance(a),
+        f64::EPSILON,
+        ITERATIONS_PER_DIMENSION * n.max(1),
+    )
+    .ok_or_else(|| Error::Numerical {
+        routine: "eigenvalues".into(),
+        detail: format!(
+            "the QR iteration did not converge in {} iterations for a {n} x {n} matrix",
+            ITERATIONS_PER_DIMENSION * n.max(1)
+        ),
+    })?;
+    let mut ev: Vec<Complex<f64>> = schur.complex_eigenvalues().iter().copied().collect();
     ev.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
-    ev
+    Ok(ev)
 }
 
 /// Diagonal similarity `D^-1 A D` with D a power-of-two scaling that makes the norms of each row

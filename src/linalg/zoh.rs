@@ -22,7 +22,11 @@ pub struct Discrete {
 /// textbook `A^-1 (e^(Ah) - I) b` does not exist.
 pub fn c2d(a: &DMatrix<f64>, b: &DVector<f64>, step: f64) -> Result<Discrete> {
     if !(step.is_finite() && step > 0.0) {
-        return Err(Error::invalid("simulation.step", step, "must be finite and > 0"));
+        return Err(Error::invalid(
+            "simulation.step",
+            step,
+            "must be finite and > 0",
+        ));
     }
     let n = a.nrows();
     let mut m = DMatrix::zeros(n + 1, n + 1);
@@ -51,7 +55,12 @@ mod tests {
     fn scalar_and_double_integrator_closed_forms() {
         // x' = a x + u: ad = e^(ah), bd = (e^(ah) - 1)/a.
         let (a, h) = (-3.0, 0.1);
-        let d = c2d(&DMatrix::from_element(1, 1, a), &DVector::from_element(1, 1.0), h).unwrap();
+        let d = c2d(
+            &DMatrix::from_element(1, 1, a),
+            &DVector::from_element(1, 1.0),
+            h,
+        )
+        .unwrap();
         assert_relative_eq!(d.ad[(0, 0)], (a * h).exp(), max_relative = 1e-14);
         assert_relative_eq!(d.bd[0], ((a * h).exp() - 1.0) / a, max_relative = 1e-14);
         // x'' = u: ad = [[1, h], [0, 1]], bd = [h^2/2, h].

@@ -24,7 +24,11 @@ pub fn interrupted() -> bool {
 /// file, and it (or its nearest existing ancestor) is a writable directory.
 pub fn check_output_dir(dir: &Path) -> Result<()> {
     if dir.exists() && !dir.is_dir() {
-        return Err(Error::invalid("-o", dir.display(), "must be a directory, not a file"));
+        return Err(Error::invalid(
+            "-o",
+            dir.display(),
+            "must be a directory, not a file",
+        ));
     }
     let mut probe = dir.to_path_buf();
     while !probe.exists() {
@@ -37,7 +41,11 @@ pub fn check_output_dir(dir: &Path) -> Result<()> {
         }
     }
     if !probe.is_dir() {
-        return Err(Error::invalid("-o", dir.display(), format!("{} is not a directory", probe.display())));
+        return Err(Error::invalid(
+            "-o",
+            dir.display(),
+            format!("{} is not a directory", probe.display()),
+        ));
     }
     let test = probe.join(format!(".flexlink-write-test-{}", std::process::id()));
     match fs::File::create(&test) {
@@ -45,7 +53,11 @@ pub fn check_output_dir(dir: &Path) -> Result<()> {
             let _ = fs::remove_file(&test);
             Ok(())
         }
-        Err(e) => Err(Error::invalid("-o", dir.display(), format!("cannot write in {}: {e}", probe.display()))),
+        Err(e) => Err(Error::invalid(
+            "-o",
+            dir.display(),
+            format!("cannot write in {}: {e}", probe.display()),
+        )),
     }
 }
 
@@ -151,7 +163,10 @@ mod tests {
             // dropped without commit: a failure midway
         }
         assert_eq!(fs::read(target.join("a.txt")).unwrap(), b"first");
-        let names: Vec<_> = fs::read_dir(&target).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let names: Vec<_> = fs::read_dir(&target)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(names.len(), 1, "{names:?}");
     }
 
@@ -160,6 +175,9 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let f = dir.path().join("file");
         fs::write(&f, b"x").unwrap();
-        assert!(check_output_dir(&f).unwrap_err().to_string().contains("not a file"));
+        assert!(check_output_dir(&f)
+            .unwrap_err()
+            .to_string()
+            .contains("not a file"));
     }
 }

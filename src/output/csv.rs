@@ -14,10 +14,19 @@ pub fn write_timeseries<W: Write>(out: W, r: &ScenarioRun) -> Result<()> {
     };
     let mut w = csv::Writer::from_writer(std::io::BufWriter::new(out));
     let n = r.designed.plant.n_states();
-    let mut header: Vec<String> = ["t", "theta", "theta_ref", "tip", "tip_rigid", "deflection", "u", "s"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    let mut header: Vec<String> = [
+        "t",
+        "theta",
+        "theta_ref",
+        "tip",
+        "tip_rigid",
+        "deflection",
+        "u",
+        "s",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     header.extend((0..n).map(|i| format!("x{i}")));
     w.write_record(&header).map_err(err)?;
     let l = r.designed.plant.arm.length;
@@ -28,7 +37,16 @@ pub fn write_timeseries<W: Write>(out: W, r: &ScenarioRun) -> Result<()> {
         let t = k as f64 * run.step;
         let theta = run.theta[k];
         let d = run.deflection[k];
-        for v in [t, theta, run.theta_ref[k], l * theta + d, l * theta, d, run.u[k], run.s[k]] {
+        for v in [
+            t,
+            theta,
+            run.theta_ref[k],
+            l * theta + d,
+            l * theta,
+            d,
+            run.u[k],
+            run.s[k],
+        ] {
             row.push(format!("{v:e}"));
         }
         for v in &run.states[rec * n..(rec + 1) * n] {

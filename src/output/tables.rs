@@ -13,7 +13,12 @@ fn pole(p: &[f64; 2]) -> String {
     if p[1] == 0.0 {
         format!("{:.4}", p[0])
     } else {
-        format!("{:.4} {} {:.4}i", p[0], if p[1] < 0.0 { '-' } else { '+' }, p[1].abs())
+        format!(
+            "{:.4} {} {:.4}i",
+            p[0],
+            if p[1] < 0.0 { '-' } else { '+' },
+            p[1].abs()
+        )
     }
 }
 
@@ -27,17 +32,61 @@ pub fn design_tables(s: &Scenario, r: &DesignReport) -> String {
         "model: {} modes, {:?} basis, {:?} stiffness, inductance {}, {} states\n",
         s.model.modes, s.model.basis, s.model.stiffness, s.model.inductance, r.n_states
     );
-    let _ = writeln!(o, "flexible modes (Hz)       assumed modes   exact (Euler-Bernoulli)   open-loop damping");
+    let _ = writeln!(
+        o,
+        "flexible modes (Hz)       assumed modes   exact (Euler-Bernoulli)   open-loop damping"
+    );
     for (i, f) in r.natural_frequencies_hz.iter().enumerate() {
-        let ex = r.exact_frequencies_hz.get(i).map_or("-".into(), |v| format!("{v:.4}"));
-        let z = r.open_loop_modes.get(i).map_or("-".into(), |m| format!("{:.4}", m.damping));
-        let _ = writeln!(o, "  mode {:<2}                {:>13.4}   {:>23}   {:>17}", i + 1, f, ex, z);
+        let ex = r
+            .exact_frequencies_hz
+            .get(i)
+            .map_or("-".into(), |v| format!("{v:.4}"));
+        let z = r
+            .open_loop_modes
+            .get(i)
+            .map_or("-".into(), |m| format!("{:.4}", m.damping));
+        let _ = writeln!(
+            o,
+            "  mode {:<2}                {:>13.4}   {:>23}   {:>17}",
+            i + 1,
+            f,
+            ex,
+            z
+        );
     }
-    for (i, f) in r.exact_frequencies_hz.iter().enumerate().skip(r.natural_frequencies_hz.len()) {
-        let _ = writeln!(o, "  mode {:<2} (not modelled)  {:>13}   {:>23.4}", i + 1, "-", f);
+    for (i, f) in r
+        .exact_frequencies_hz
+        .iter()
+        .enumerate()
+        .skip(r.natural_frequencies_hz.len())
+    {
+        let _ = writeln!(
+            o,
+            "  mode {:<2} (not modelled)  {:>13}   {:>23.4}",
+            i + 1,
+            "-",
+            f
+        );
     }
-    let _ = writeln!(o, "\nopen-loop poles: {}", r.open_loop_poles.iter().map(pole).collect::<Vec<_>>().join(", "));
-    let _ = writeln!(o, "char. polynomial a_0..a_{}: {}", r.n_states - 1, r.char_poly.iter().map(|a| format!("{a:.6e}")).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(
+        o,
+        "\nopen-loop poles: {}",
+        r.open_loop_poles
+            .iter()
+            .map(pole)
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let _ = writeln!(
+        o,
+        "char. polynomial a_0..a_{}: {}",
+        r.n_states - 1,
+        r.char_poly
+            .iter()
+            .map(|a| format!("{a:.6e}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     let _ = writeln!(
         o,
         "controllability: rank {} of {} (staircase margin {:.2e}, tolerance {:.0e}; cond of normalised ctrb {:.2e})",
@@ -49,19 +98,55 @@ pub fn design_tables(s: &Scenario, r: &DesignReport) -> String {
             let _ = writeln!(o, "  canonical route unavailable: {why}");
         }
         None => {
-            let _ = writeln!(o, "  canonical and physical routes agree to {}", opt(r.route_agreement));
+            let _ = writeln!(
+                o,
+                "  canonical and physical routes agree to {}",
+                opt(r.route_agreement)
+            );
         }
     }
     let _ = writeln!(o, "\nsliding surface (eqs. 22-31)");
-    let _ = writeln!(o, "  requested poles: {}", r.requested_poles.iter().map(pole).collect::<Vec<_>>().join(", "));
-    let _ = writeln!(o, "  achieved poles:  {}", r.closed_loop_poles.iter().map(pole).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(
+        o,
+        "  requested poles: {}",
+        r.requested_poles
+            .iter()
+            .map(pole)
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let _ = writeln!(
+        o,
+        "  achieved poles:  {}",
+        r.closed_loop_poles
+            .iter()
+            .map(pole)
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     let _ = writeln!(o, "  max relative pole error: {:.3e}", r.max_pole_error);
     if let Some(sigma) = &r.sigma {
-        let _ = writeln!(o, "  sigma (canonical, K2 = 1): {}", sigma.iter().map(|v| format!("{v:.6e}")).collect::<Vec<_>>().join(", "));
+        let _ = writeln!(
+            o,
+            "  sigma (canonical, K2 = 1): {}",
+            sigma
+                .iter()
+                .map(|v| format!("{v:.6e}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
     } else {
         let _ = writeln!(o, "  sigma (canonical): unavailable");
     }
-    let _ = writeln!(o, "  sigma_x (physical):        {}", r.sigma_x.iter().map(|v| format!("{v:.6e}")).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(
+        o,
+        "  sigma_x (physical):        {}",
+        r.sigma_x
+            .iter()
+            .map(|v| format!("{v:.6e}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     let _ = writeln!(o, "  lambda: {:.6e}", r.lambda);
     o
 }

@@ -129,7 +129,10 @@ fn clamped_free_integrals(n: usize, l: f64) -> BasisIntegrals {
 /// the function changes sign exactly once.
 pub fn clamped_free_root(k: usize) -> f64 {
     let f = |m: f64| m.cos() + 1.0 / m.cosh();
-    let (mut lo, mut hi) = ((k - 1) as f64 * std::f64::consts::PI, k as f64 * std::f64::consts::PI);
+    let (mut lo, mut hi) = (
+        (k - 1) as f64 * std::f64::consts::PI,
+        k as f64 * std::f64::consts::PI,
+    );
     let flo = f(lo);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
@@ -188,7 +191,12 @@ mod tests {
         (0..panels)
             .map(|k| {
                 let c = a + (k as f64 + 0.5) * h;
-                nodes.iter().map(|(x, w)| w * f(c + 0.5 * h * x)).sum::<f64>() * 0.5 * h
+                nodes
+                    .iter()
+                    .map(|(x, w)| w * f(c + 0.5 * h * x))
+                    .sum::<f64>()
+                    * 0.5
+                    * h
             })
             .sum()
     }
@@ -196,12 +204,21 @@ mod tests {
     #[test]
     fn clamped_free_roots_match_tabulated_values() {
         // Tabulated roots of 1 + cos cosh = 0 (e.g. Blevins, Formulas for Natural Frequency).
-        let table = [1.875_104_068_7, 4.694_091_133_0, 7.854_757_438_2, 10.995_540_734_9];
+        let table = [
+            1.875_104_068_7,
+            4.694_091_133_0,
+            7.854_757_438_2,
+            10.995_540_734_9,
+        ];
         for (k, t) in table.iter().enumerate() {
             assert_relative_eq!(clamped_free_root(k + 1), *t, max_relative = 1e-10);
         }
         // For large k the roots approach (2k - 1) pi / 2.
-        assert_relative_eq!(clamped_free_root(10), 19.0 * std::f64::consts::FRAC_PI_2, max_relative = 1e-9);
+        assert_relative_eq!(
+            clamped_free_root(10),
+            19.0 * std::f64::consts::FRAC_PI_2,
+            max_relative = 1e-9
+        );
     }
 
     #[test]
@@ -214,12 +231,26 @@ mod tests {
                 let m = quad(|x| x * basis.evaluate(i, x, l)[0], 0.0, l);
                 assert_relative_eq!(g.moment[i], m, max_relative = 1e-9);
                 for j in 0..n {
-                    let mij = quad(|x| basis.evaluate(i, x, l)[0] * basis.evaluate(j, x, l)[0], 0.0, l);
-                    let kij = quad(|x| basis.evaluate(i, x, l)[2] * basis.evaluate(j, x, l)[2], 0.0, l);
+                    let mij = quad(
+                        |x| basis.evaluate(i, x, l)[0] * basis.evaluate(j, x, l)[0],
+                        0.0,
+                        l,
+                    );
+                    let kij = quad(
+                        |x| basis.evaluate(i, x, l)[2] * basis.evaluate(j, x, l)[2],
+                        0.0,
+                        l,
+                    );
                     let scale_m = g.mass[(i, i)].abs().max(g.mass[(j, j)].abs());
                     let scale_k = g.curvature[(i, i)].abs().max(g.curvature[(j, j)].abs());
-                    assert!((g.mass[(i, j)] - mij).abs() < 1e-9 * scale_m, "{basis:?} M[{i},{j}]");
-                    assert!((g.curvature[(i, j)] - kij).abs() < 1e-9 * scale_k, "{basis:?} K[{i},{j}]");
+                    assert!(
+                        (g.mass[(i, j)] - mij).abs() < 1e-9 * scale_m,
+                        "{basis:?} M[{i},{j}]"
+                    );
+                    assert!(
+                        (g.curvature[(i, j)] - kij).abs() < 1e-9 * scale_k,
+                        "{basis:?} K[{i},{j}]"
+                    );
                 }
                 let [v, d, _] = basis.evaluate(i, l, l);
                 assert_relative_eq!(g.tip_value[i], v, max_relative = 1e-12);
@@ -234,11 +265,21 @@ mod tests {
         for i in 0..MAX_MODES {
             let [w0, d0, _] = Basis::ClampedFree.evaluate(i, 0.0, l);
             let [_, _, c_tip] = Basis::ClampedFree.evaluate(i, l, l);
-            assert!(w0.abs() < 1e-12 && d0.abs() < 1e-10, "mode {i}: clamped end");
+            assert!(
+                w0.abs() < 1e-12 && d0.abs() < 1e-10,
+                "mode {i}: clamped end"
+            );
             let mu = clamped_free_root(i + 1);
-            assert!(c_tip.abs() < 1e-9 * mu * mu, "mode {i}: free end moment {c_tip}");
+            assert!(
+                c_tip.abs() < 1e-9 * mu * mu,
+                "mode {i}: free end moment {c_tip}"
+            );
             // |phi(L)| = 2 for every clamped-free mode with this normalisation.
-            assert_relative_eq!(Basis::ClampedFree.evaluate(i, l, l)[0].abs(), 2.0, max_relative = 1e-9);
+            assert_relative_eq!(
+                Basis::ClampedFree.evaluate(i, l, l)[0].abs(),
+                2.0,
+                max_relative = 1e-9
+            );
         }
     }
 
@@ -261,7 +302,10 @@ mod tests {
     #[test]
     fn mode_count_is_checked() {
         assert!(Basis::Polynomial.integrals(0, 1.0).is_err());
-        let e = Basis::ClampedFree.integrals(MAX_MODES + 1, 1.0).unwrap_err().to_string();
+        let e = Basis::ClampedFree
+            .integrals(MAX_MODES + 1, 1.0)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("model.modes"), "{e}");
     }
 }

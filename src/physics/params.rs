@@ -179,6 +179,10 @@ mod tests {
             gear_efficiency: 1.5,
             ..Default::default()
         };
-        assert!(m.validate("motor").unwrap_err().to_string().contains("motor.gear_efficiency"));
+        assert!(m
+            .validate("motor")
+            .unwrap_err()
+            .to_string()
+            .contains("motor.gear_efficiency"));
     }
 }

@@ -146,7 +146,8 @@ impl Plant {
             b[ic] = 1.0 / motor.inductance;
         } else {
             // Eq. 13: U = [eta_m eta_g k_m k_g / R_m, 0, ...].
-            b.rows_mut(nq, nq).copy_from(&(&minv_e0 * motor.voltage_gain()));
+            b.rows_mut(nq, nq)
+                .copy_from(&(&minv_e0 * motor.voltage_gain()));
         }
         let mut c = DMatrix::zeros(2, ns);
         c[(0, 0)] = 1.0;
@@ -155,6 +156,8 @@ impl Plant {
             c[(1, 1 + i)] = g.tip_value[i];
         }
         let ss = StateSpace::new(a, b, c)?;
+        // Fails here, with the reason, rather than as NaN poles later.
+        crate::linalg::statespace::try_eigenvalues(&ss.a)?;
         Ok(Self {
             arm,
             motor,
@@ -215,10 +218,17 @@ impl Plant {
             None => return Vec::new(),
         };
         let l = chol.l();
-        let linv = l.clone().try_inverse().unwrap_or_else(|| DMatrix::zeros(l.nrows(), l.ncols()));
+        let linv = l
+            .clone()
+            .try_inverse()
+            .unwrap_or_else(|| DMatrix::zeros(l.nrows(), l.ncols()));
         let sym = &linv * &self.stiffness * linv.transpose();
         let sym = (&sym + sym.transpose()) * 0.5;
-        let mut w2: Vec<f64> = sym.symmetric_eigenvalues().iter().copied().collect();
+        let budget = crate::linalg::statespace::ITERATIONS_PER_DIMENSION * sym.nrows();
+        let Some(eig) = nalgebra::SymmetricEigen::try_new(sym, f64::EPSILON, budget) else {
+            return Vec::new();
+        };
+        let mut w2: Vec<f64> = eig.eigenvalues.iter().copied().collect();
         w2.sort_by(f64::total_cmp);
         // The smallest is the rigid-body mode of the free hub.
         w2.into_iter().skip(1).map(|v| v.max(0.0).sqrt()).collect()
@@ -367,14 +377,22 @@ mod tests {
         };
         let p = Plant::new(stiff, motor, ModelOptions::default()).unwrap();
         let j_total = motor.inertia + stiff.beam_inertia();
-        assert_relative_eq!(-slow_real_pole(&p), motor.rigid_pole(j_total), max_relative = 1e-5);
+        assert_relative_eq!(
+            -slow_real_pole(&p),
+            motor.rigid_pole(j_total),
+            max_relative = 1e-5
+        );
         // The transfer function theta/V -> A_m / (s (s + omega_0m)): compare the DC gain of s theta.
         let light = ArmParams {
             density: 7756.0 * 1e-8,
             ..Default::default()
         };
         let p2 = Plant::new(light, motor, ModelOptions::default()).unwrap();
-        assert_relative_eq!(-slow_real_pole(&p2), motor.rigid_pole(motor.inertia), max_relative = 1e-5);
+        assert_relative_eq!(
+            -slow_real_pole(&p2),
+            motor.rigid_pole(motor.inertia),
+            max_relative = 1e-5
+        );
         // Steady hub speed per volt: A_m / omega_0m = voltage gain / effective damping.
         let wdot = p2.ss.b[p2.theta_dot_index()];
         assert_relative_eq!(wdot, motor.rigid_gain(motor.inertia), max_relative = 1e-6);
@@ -393,7 +411,11 @@ mod tests {
         assert_relative_eq!(-fastest, m.resistance / m.inductance, max_relative = 0.05);
         // The slow dynamics are those of the reduced model.
         let reduced = paper(ModelOptions::default());
-        assert_relative_eq!(slow_real_pole(&p), slow_real_pole(&reduced), max_relative = 1e-2);
+        assert_relative_eq!(
+            slow_real_pole(&p),
+            slow_real_pole(&reduced),
+            max_relative = 1e-2
+        );
     }
 
     #[test]

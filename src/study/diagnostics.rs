@@ -5,15 +5,51 @@ use crate::error::Error;
 /// Formats a TOML/serde error with its location and, for an unknown key, a "did you mean".
 pub fn describe_toml_error(e: &toml::de::Error, text: &str) -> String {
     let msg = e.message().trim().to_string();
-    let location = e
-        .span()
-        .map(|span| {
+    let (location, key) = match e.span() {
+        Some(span) => {
             let (line, col) = line_col(text, span.start);
-            format!("line {line}, column {col}: ")
-        })
+            (format!("line {line}, column {col}: "), key_at(text, line))
+        }
+        None => (String::new(), None),
+    };
+    // serde names the key for unknown fields itself; for type and value errors, name it here.
+    let key = match key {
+        Some(k) if !msg.contains('`') || msg.starts_with("invalid") => format!("`{k}`: "),
+        _ => String::new(),
+    };
+    let hint = suggestion(&msg)
+        .map(|s| format!(" (did you mean `{s}`?)"))
         .unwrap_or_default();
-    let hint = suggestion(&msg).map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default();
-    format!("{location}{msg}{hint}")
+    format!("{location}{key}{msg}{hint}")
+}
+
+/// The dotted key written on 1-based `line` (`table.key`), if that line is a `key = value` line.
+fn key_at(text: &str, line: usize) -> Option<String> {
+    let mut table = String::new();
+    for (i, l) in text.lines().enumerate() {
+        let t = l.trim_start();
+        if let Some(h) = t.strip_prefix('[') {
+            table = h
+                .trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_string();
+        } else if i + 1 == line {
+            let (k, _) = t.split_once('=')?;
+            let k = k.trim().trim_matches('"');
+            return Some(if table.is_empty() {
+                k.to_string()
+            } else {
+                format!("{table}.{k}")
+            });
+        }
+        if i + 1 >= line {
+            break;
+        }
+    }
+    None
 }
 
 /// 1-based line and column of a byte offset.
@@ -26,8 +62,10 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
 
 /// For serde's "unknown field `x`, expected one of `a`, `b`" (or "unknown variant"), the closest
 /// expected name by edit distance, if it is close enough to be a typo.
-fn suggestion(msg: &str) -> Option<String> {
-    let unknown = msg.strip_prefix("unknown field `").or_else(|| msg.strip_prefix("unknown variant `"))?;
+pub(crate) fn suggestion(msg: &str) -> Option<String> {
+    let unknown = msg
+        .strip_prefix("unknown field `")
+        .or_else(|| msg.strip_prefix("unknown variant `"))?;
     let (word, rest) = unknown.split_once('`')?;
     let candidates: Vec<&str> = rest.split('`').skip(1).step_by(2).collect();
     let (best, dist) = candidates
@@ -44,7 +82,9 @@ fn edit_distance(a: &str, b: &str) -> usize {
     for (i, ca) in a.chars().enumerate() {
         let mut cur = vec![i + 1; b.len() + 1];
         for (j, cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + usize::from(ca != *cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
+            cur[j + 1] = (prev[j] + usize::from(ca != *cb))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
         }
         prev = cur;
     }
@@ -55,7 +95,9 @@ fn edit_distance(a: &str, b: &str) -> usize {
 /// that names the file and, when the key is written in it, its line and column.
 pub fn locate(e: Error, text: &str, origin: &str) -> Error {
     let field = match &e {
-        Error::InvalidParameter { field, .. } | Error::DimensionMismatch { field, .. } => field.clone(),
+        Error::InvalidParameter { field, .. } | Error::DimensionMismatch { field, .. } => {
+            field.clone()
+        }
         _ => return e,
     };
     let location = find_key(text, &field)
@@ -80,12 +122,27 @@ fn find_key(text: &str, field: &str) -> Option<(usize, usize)> {
     for (i, line) in text.lines().enumerate() {
         let trimmed = line.trim_start();
         if let Some(h) = trimmed.strip_prefix('[') {
-            current = h.trim_start_matches('[').split(']').next().unwrap_or("").trim().to_string();
+            current = h
+                .trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_string();
+            if current == field {
+                return Some((i + 1, line.len() - trimmed.len() + 1));
+            }
             continue;
         }
-        let Some((k, _)) = trimmed.split_once('=') else { continue };
+        let Some((k, _)) = trimmed.split_once('=') else {
+            continue;
+        };
         let k = k.trim().trim_matches('"');
-        let full = if current.is_empty() { k.to_string() } else { format!("{current}.{k}") };
+        let full = if current.is_empty() {
+            k.to_string()
+        } else {
+            format!("{current}.{k}")
+        };
         if full == field || (current == table && k == key) {
             let col = line.len() - trimmed.len() + 1;
             return Some((i + 1, col));
@@ -104,7 +161,10 @@ mod tests {
             suggestion("unknown field `lenght`, expected one of `length`, `density`"),
             Some("length".to_string())
         );
-        assert_eq!(suggestion("unknown field `zzzzzzzz`, expected `length` or `density`"), None);
+        assert_eq!(
+            suggestion("unknown field `zzzzzzzz`, expected `length` or `density`"),
+            None
+        );
         assert_eq!(edit_distance("kitten", "sitting"), 3);
     }
 

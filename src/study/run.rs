@@ -3,12 +3,17 @@
 use nalgebra::{Complex, DMatrix};
 use serde::Serialize;
 
-use crate::control::{design_surface, AnyLaw, SignLaw, SlidingSurface, Switching, SwitchingGainLaw};
+use crate::control::{
+    design_surface, AnyLaw, SignLaw, SlidingSurface, Switching, SwitchingGainLaw,
+};
 use crate::error::{Error, Result};
 use crate::linalg::c2d;
 use crate::physics::{exact_frequencies, Plant};
 use crate::scenario::{LawKind, Scenario};
-use crate::sim::{apply_coefficient_change, simulate, Controller, MetricSettings, Metrics, Run, SimPlant, SimSettings, Signals};
+use crate::sim::{
+    apply_coefficient_change, simulate, Controller, MetricSettings, Metrics, Run, Signals,
+    SimPlant, SimSettings,
+};
 
 /// The design model with its surface.
 #[derive(Debug, Clone)]
@@ -24,6 +29,17 @@ pub struct Designed {
 /// Designs the scenario's surface on its design model.
 pub fn design(s: &Scenario) -> Result<Designed> {
     let plant = Plant::new(s.arm, s.motor, s.model)?;
+    // Checked before the poles are resolved: an uncontrollable model (the printed stiffness) has
+    // modes without frequency, and "not controllable, rank r" is the message that explains it.
+    let test = crate::linalg::controllability(&plant.ss.a, &plant.ss.b);
+    if !test.is_controllable() {
+        return Err(Error::NotControllable {
+            rank: test.rank,
+            n: test.n,
+            margin: test.margin,
+            tolerance: test.tolerance,
+        });
+    }
     let poles = s.design.resolve(&plant)?;
     let surface = design_surface(&plant.ss.a, &plant.ss.b, &poles)?;
     let count = (s.model.modes + 2).max(4);
@@ -68,7 +84,9 @@ pub fn build_law(s: &Scenario, d: &Designed) -> Result<AnyLaw> {
                     what: "the canonical transform P (eq. 20) that law 2 switches on".into(),
                     condition: canon.condition,
                     limit: crate::control::surface::CANONICAL_CONDITION_LIMIT,
-                    consequence: "law 2 (switching-gain) needs X = P^-1 x; use law = \"sign\" or fewer modes".into(),
+                    consequence:
+                        "law 2 (switching-gain) needs X = P^-1 x; use law = \"sign\" or fewer modes"
+                            .into(),
                 });
             };
             let n = d.plant.n_states();
@@ -82,9 +100,19 @@ pub fn build_law(s: &Scenario, d: &Designed) -> Result<AnyLaw> {
                     })
                 }
                 Some(v) => v.clone(),
-                None => d.surface.char_poly.iter().map(|a| s.control.bound * a.abs()).collect(),
+                None => d
+                    .surface
+                    .char_poly
+                    .iter()
+                    .map(|a| s.control.bound * a.abs())
+                    .collect(),
             };
-            AnyLaw::SwitchingGain(SwitchingGainLaw::new(s.control.gain, delta, switching, p_inv))
+            AnyLaw::SwitchingGain(SwitchingGainLaw::new(
+                s.control.gain,
+                delta,
+                switching,
+                p_inv,
+            ))
         }
     })
 }
@@ -222,7 +250,9 @@ pub struct DesignReport {
 }
 
 fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
+    (0..m.nrows())
+        .map(|i| m.row(i).iter().copied().collect())
+        .collect()
 }
 
 fn pairs(p: &[Complex<f64>]) -> Vec<[f64; 2]> {
