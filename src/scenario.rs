@@ -186,6 +186,15 @@ pub struct Scenario {
 
 impl Scenario {
     /// Parses a scenario from TOML text; `origin` names the file in messages.
+    ///
+    /// ```
+    /// use flexlink::scenario::Scenario;
+    /// let s = Scenario::from_toml("[control]\ngain = 1.0\n", "example.toml")?;
+    /// assert_eq!(s.control.gain, 1.0);
+    /// let err = Scenario::from_toml("[arm]\nlenght = 1\n", "example.toml").unwrap_err();
+    /// assert!(err.to_string().contains("did you mean `length`"));
+    /// # Ok::<(), flexlink::Error>(())
+    /// ```
     pub fn from_toml(text: &str, origin: &str) -> Result<Self> {
         let scenario: Scenario = toml::from_str(text).map_err(|e| Error::Scenario {
             path: origin.to_string(),

@@ -70,6 +70,17 @@ pub struct SlidingSurface {
 /// `[sigma_x, lambda] [[A0, b], [e_1^T, 0]] = [F^T, 1]`. The canonical route of eqs. 28-31 is
 /// computed beside it when cond(P) <= [`CANONICAL_CONDITION_LIMIT`], and the two are compared.
 ///
+/// ```
+/// use flexlink::control::{design_surface, PoleSpec};
+/// use flexlink::physics::{ArmParams, ModelOptions, MotorParams, Plant};
+/// let plant = Plant::new(ArmParams::default(), MotorParams::default(), ModelOptions::default())?;
+/// let poles = PoleSpec::default().resolve(&plant)?;
+/// let s = design_surface(&plant.ss.a, &plant.ss.b, &poles)?;
+/// assert!(s.max_pole_error < 1e-9);
+/// assert!((s.sigma_x.dot(&plant.ss.b) - 1.0).abs() < 1e-12); // K2 = 1
+/// # Ok::<(), flexlink::Error>(())
+/// ```
+///
 /// Errors: not controllable (with the rank), placement error above [`PLACEMENT_TOLERANCE`],
 /// or a singular surface system (a transmission zero at s = 0).
 pub fn design_surface(

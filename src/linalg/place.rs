@@ -42,6 +42,16 @@ pub struct Placement {
 /// polynomial `e_n^T p(H)`) loses three more digits and on the explicit controllability
 /// matrix far more.
 ///
+/// ```
+/// use flexlink::linalg::place;
+/// use nalgebra::{dmatrix, dvector, Complex};
+/// // x'' = u with poles -1 +- i: k = [2, 2].
+/// let p = place(&dmatrix![0.0, 1.0; 0.0, 0.0], &dvector![0.0, 1.0],
+///               &[Complex::new(-1.0, 1.0), Complex::new(-1.0, -1.0)])?;
+/// assert!((p.gain[0] - 2.0).abs() < 1e-12 && p.max_relative_error < 1e-12);
+/// # Ok::<(), flexlink::Error>(())
+/// ```
+///
 /// Errors: the number of poles differs from n, poles that are not closed under conjugation,
 /// non-finite poles, or an uncontrollable pair ([`Error::NotControllable`], with the rank).
 pub fn place(a: &DMatrix<f64>, b: &DVector<f64>, poles: &[Complex<f64>]) -> Result<Placement> {

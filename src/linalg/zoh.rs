@@ -20,6 +20,14 @@ pub struct Discrete {
 /// Both matrices come from one matrix exponential of the augmented matrix
 /// `[[A, b], [0, 0]] h` (Van Loan), which stays exact when A is singular (the free hub), where the
 /// textbook `A^-1 (e^(Ah) - I) b` does not exist.
+///
+/// ```
+/// use flexlink::linalg::c2d;
+/// use nalgebra::{dmatrix, dvector};
+/// let d = c2d(&dmatrix![0.0, 1.0; 0.0, 0.0], &dvector![0.0, 1.0], 0.1)?;
+/// assert!((d.bd[0] - 0.005).abs() < 1e-15); // h^2 / 2
+/// # Ok::<(), flexlink::Error>(())
+/// ```
 pub fn c2d(a: &DMatrix<f64>, b: &DVector<f64>, step: f64) -> Result<Discrete> {
     if !(step.is_finite() && step > 0.0) {
         return Err(Error::invalid(
