@@ -262,7 +262,7 @@ impl Scenario {
             }
         }
         if let (Some(d), LawKind::SwitchingGain) = (&c.delta, c.law) {
-            let n = 2 * (self.model.modes + 1) + usize::from(self.model.inductance);
+            let n = self.model.n_states();
             if d.len() != n {
                 return Err(Error::DimensionMismatch {
                     field: "control.delta".into(),
@@ -333,7 +333,7 @@ impl Scenario {
             return Err(Error::invalid("output.every", 0, "must be an integer >= 1"));
         }
         if let Some(change) = &self.plant.coefficient_change {
-            let n = 2 * (self.model.modes + 1) + usize::from(self.model.inductance);
+            let n = self.model.n_states();
             if change.len() != n {
                 return Err(Error::DimensionMismatch {
                     field: "plant.coefficient_change".into(),

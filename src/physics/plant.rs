@@ -36,6 +36,13 @@ pub struct ModelOptions {
     pub inductance: bool,
 }
 
+impl ModelOptions {
+    /// Number of states of the model: 2 (n + 1), plus the current with inductance.
+    pub fn n_states(&self) -> usize {
+        2 * (self.modes + 1) + usize::from(self.inductance)
+    }
+}
+
 impl Default for ModelOptions {
     fn default() -> Self {
         Self {
@@ -126,7 +133,7 @@ impl Plant {
         e0[0] = 1.0;
         let minv_e0 = chol.solve(&e0);
 
-        let ns = 2 * nq + usize::from(options.inductance);
+        let ns = options.n_states();
         let mut a = DMatrix::zeros(ns, ns);
         let mut b = DVector::zeros(ns);
         a.view_mut((0, nq), (nq, nq)).fill_with_identity();

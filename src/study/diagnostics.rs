@@ -28,14 +28,8 @@ fn key_at(text: &str, line: usize) -> Option<String> {
     let mut table = String::new();
     for (i, l) in text.lines().enumerate() {
         let t = l.trim_start();
-        if let Some(h) = t.strip_prefix('[') {
-            table = h
-                .trim_start_matches('[')
-                .split(']')
-                .next()
-                .unwrap_or("")
-                .trim()
-                .to_string();
+        if let Some(h) = header(t) {
+            table = h;
         } else if i + 1 == line {
             let (k, _) = t.split_once('=')?;
             let k = k.trim().trim_matches('"');
@@ -50,6 +44,19 @@ fn key_at(text: &str, line: usize) -> Option<String> {
         }
     }
     None
+}
+
+/// The table name of a `[table]` or `[[table]]` header line.
+fn header(line: &str) -> Option<String> {
+    let h = line.strip_prefix('[')?;
+    Some(
+        h.trim_start_matches('[')
+            .split(']')
+            .next()
+            .unwrap_or("")
+            .trim()
+            .to_string(),
+    )
 }
 
 /// 1-based line and column of a byte offset.
@@ -121,14 +128,8 @@ fn find_key(text: &str, field: &str) -> Option<(usize, usize)> {
     let mut current = String::new();
     for (i, line) in text.lines().enumerate() {
         let trimmed = line.trim_start();
-        if let Some(h) = trimmed.strip_prefix('[') {
-            current = h
-                .trim_start_matches('[')
-                .split(']')
-                .next()
-                .unwrap_or("")
-                .trim()
-                .to_string();
+        if let Some(h) = header(trimmed) {
+            current = h;
             if current == field {
                 return Some((i + 1, line.len() - trimmed.len() + 1));
             }
