@@ -117,7 +117,7 @@ fn run(cli: Cli) -> Result<()> {
             warn_conditioning(&d);
             let report = DesignReport::new(&d);
             if json {
-                println!("{}", serde_json::to_string_pretty(&report)?);
+                print!("{}", flexlink::output::json::to_json(&report)?);
             } else {
                 print!("{}", tables::design_tables(&s, &report));
             }

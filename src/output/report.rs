@@ -661,7 +661,8 @@ pub fn paper_report(st: &Study, figs: &[Rendered]) -> String {
         vec![
             "cond(P), eq. 20".into(),
             "—".into(),
-            pretty(d.canonical_condition),
+            d.canonical_condition
+                .map_or("∞ (P numerically singular)".to_string(), pretty),
         ],
         vec![
             "canonical and physical routes agree to (relative)".into(),
@@ -918,7 +919,7 @@ pub fn paper_report(st: &Study, figs: &[Rendered]) -> String {
             format!(
                 "cond(P) of eq. 20 for the polynomial basis: {cond_text}. Double precision cannot carry the canonical route past two modes. The design is therefore done in physical coordinates (σ_x = σ P⁻¹, F = σ_x A0 + λ e₁ᵀ, σ_x b = 1); for the paper's two modes the canonical route is still computed, and both agree to {} (relative), within the cond(P)·ε = {} that the transform may lose. Law 2 switches on X = P⁻¹x, so it inherits this conditioning.",
                 opt(d.route_agreement),
-                pretty(d.canonical_condition * f64::EPSILON)
+                d.canonical_condition.map_or("everything".to_string(), |c| pretty(c * f64::EPSILON))
             ),
         ),
         (

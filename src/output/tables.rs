@@ -92,7 +92,17 @@ pub fn design_tables(s: &Scenario, r: &DesignReport) -> String {
         "controllability: rank {} of {} (staircase margin {:.2e}, tolerance {:.0e}; cond of normalised ctrb {:.2e})",
         r.controllability.rank, r.controllability.n, r.controllability.margin, r.controllability.tolerance, r.controllability.ctrb_condition
     );
-    let _ = writeln!(o, "canonical form: cond(P) = {:.3e}", r.canonical_condition);
+    match r.canonical_condition {
+        Some(c) => {
+            let _ = writeln!(o, "canonical form: cond(P) = {c:.3e}");
+        }
+        None => {
+            let _ = writeln!(
+                o,
+                "canonical form: P is numerically singular (cond(P) = inf)"
+            );
+        }
+    }
     match &r.canonical_unavailable {
         Some(why) => {
             let _ = writeln!(o, "  canonical route unavailable: {why}");

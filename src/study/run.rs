@@ -220,8 +220,9 @@ pub struct DesignReport {
     pub exact_frequencies_hz: Vec<f64>,
     /// a_0..a_(n-1) of eq. 20.
     pub char_poly: Vec<f64>,
-    /// cond(P) of eq. 20.
-    pub canonical_condition: f64,
+    /// cond(P) of eq. 20; null when P is numerically singular (the reason is in
+    /// `canonical_unavailable`).
+    pub canonical_condition: Option<f64>,
     /// Why the canonical quantities are unavailable (null when available).
     pub canonical_unavailable: Option<String>,
     /// Largest relative difference between the canonical and physical routes (null if the
@@ -279,7 +280,7 @@ impl DesignReport {
             natural_frequencies_hz: p.natural_frequencies().iter().map(|w| w / TWO_PI).collect(),
             exact_frequencies_hz: d.exact_frequencies.iter().map(|w| w / TWO_PI).collect(),
             char_poly: s.char_poly.clone(),
-            canonical_condition: s.canonical.condition,
+            canonical_condition: Some(s.canonical.condition).filter(|c| c.is_finite()),
             canonical_unavailable: s.canonical.unavailable.clone(),
             route_agreement: s.canonical.agreement,
             controllability: s.controllability.clone(),
