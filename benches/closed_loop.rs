@@ -1,2 +1,129 @@
-// Placeholder until the benchmark suite lands (helper-4 owns this file).
-fn main() {}
+//! Benchmarks of the simulation core and of sweeps (issue 5).
+//!
+//! - `step`: one closed-loop period of the paper's 2-mode model (6 states) with law 1, through
+//!   [`Stepper`]: reference (an `exp`), controller, law, exact ZOH update.
+//! - `simulate_1e6`: a 10 s run at h = 1e-5 s (10^6 steps), law 1 and law 2, through
+//!   `simulate` (the reference evaluated at each step, no signals kept) and through
+//!   `simulate_with_metrics` with a shared reference table (the sweep path, metrics included).
+//! - `sweep_1000`: 1,000 samples of 1 s at h = 1e-4 s (10^7 steps) on the rayon pool (all
+//!   cores unless `RAYON_NUM_THREADS` says otherwise), each on its own plant (J and E drawn).
+//!
+//! Throughputs are in closed-loop steps per second (criterion's "elem/s"). Run with
+//! `cargo bench --bench closed_loop`; a subset with e.g. `cargo bench --bench closed_loop -- step`.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+
+use flexlink::scenario::Scenario;
+use flexlink::sim::engine::{
+    sample_count, simulate_with_metrics, MetricScratch, ReferenceTable, Stepper,
+};
+use flexlink::sim::{simulate, Controller, InitialIntegral};
+use flexlink::study::run::{build_law, design, metric_settings, sim_plant, sim_settings};
+use flexlink::study::sweep::{Plan, Shard};
+
+fn scenario(text: &str) -> Scenario {
+    Scenario::from_toml(text, "<bench>").expect("valid bench scenario")
+}
+
+fn step(c: &mut Criterion) {
+    let s = scenario("");
+    let d = design(&s).unwrap();
+    let plant = sim_plant(&s).unwrap();
+    let mut ctl = Controller::new(
+        &d.surface,
+        &d.plant.ss.a,
+        d.plant.theta_dot_index(),
+        s.reference,
+        build_law(&s, &d).unwrap(),
+        None,
+    );
+    let mut stepper = Stepper::<6, _>::new(&plant, &mut ctl, InitialIntegral::OnSurface).unwrap();
+    let mut g = c.benchmark_group("step");
+    g.throughput(Throughput::Elements(1));
+    g.bench_function("law1_2modes", |b| b.iter(|| black_box(stepper.step())));
+    g.finish();
+}
+
+fn simulate_1e6(c: &mut Criterion) {
+    let mut g = c.benchmark_group("simulate_1e6");
+    g.sample_size(20).measurement_time(Duration::from_secs(8));
+    g.throughput(Throughput::Elements(1_000_000));
+    for law in ["sign", "switching-gain"] {
+        let s = scenario(&format!(
+            "[control]\nlaw = \"{law}\"\n[simulation]\nduration = 10.0\nstep = 1e-5\n"
+        ));
+        let d = design(&s).unwrap();
+        let plant = sim_plant(&s).unwrap();
+        let make = || {
+            Controller::new(
+                &d.surface,
+                &d.plant.ss.a,
+                d.plant.theta_dot_index(),
+                s.reference,
+                build_law(&s, &d).unwrap(),
+                None,
+            )
+        };
+        let settings = sim_settings(&s, false);
+        g.bench_with_input(BenchmarkId::new("simulate", law), &(), |b, _| {
+            b.iter(|| {
+                let run = simulate(&plant, &mut make(), &settings).unwrap();
+                assert!(!run.diverged);
+                black_box(run.samples)
+            })
+        });
+        let table = ReferenceTable::new(
+            s.reference,
+            s.simulation.step,
+            sample_count(s.simulation.step, s.simulation.duration).unwrap(),
+        );
+        let mut scratch = MetricScratch::default();
+        let ms = metric_settings(&s);
+        g.bench_with_input(BenchmarkId::new("with_metrics_table", law), &(), |b, _| {
+            b.iter(|| {
+                let run = simulate_with_metrics(
+                    &plant,
+                    &mut make(),
+                    &settings,
+                    &ms,
+                    Some(&table),
+                    &mut scratch,
+                )
+                .unwrap();
+                black_box(run.metrics.iae)
+            })
+        });
+    }
+    g.finish();
+}
+
+fn sweep_1000(c: &mut Criterion) {
+    let s = scenario(
+        "[simulation]\nduration = 1.0\nstep = 1e-4\n\
+         [sweep]\nsamples = 1000\nseed = 1\n\
+         [sweep.parameters]\n\
+         \"plant.motor.inertia\" = { uniform = [-0.05, 0.05], relative = true }\n\
+         \"plant.arm.youngs_modulus\" = { uniform = [-0.05, 0.05], relative = true }\n",
+    );
+    let plan = Plan::new(&s, None, None).unwrap();
+    let mut g = c.benchmark_group("sweep_1000");
+    g.sample_size(10).measurement_time(Duration::from_secs(15));
+    g.throughput(Throughput::Elements(1000 * 10_000));
+    g.bench_function(
+        format!("1s_h1e-4_{}threads", rayon::current_num_threads()),
+        |b| {
+            b.iter(|| {
+                let out = plan.run(Shard::ALL, None);
+                assert!(out.records.iter().all(|r| r.diverged == Some(false)));
+                black_box(out.records.len())
+            })
+        },
+    );
+    g.finish();
+}
+
+criterion_group!(benches, step, simulate_1e6, sweep_1000);
+criterion_main!(benches);

@@ -1,10 +1,17 @@
 //! The PI-SMC controller core: sliding variable, equivalent control, law, saturation.
 //!
 //! It allocates nothing per sample, so the same code can later run on a microcontroller.
+//!
+//! # Arithmetic
+//!
+//! The two inner products of each sample, `sigma_x x` and `g x`, are summed left to right by
+//! [`dot`]. [`Controller::output`] and the fixed-size kernel the simulator uses perform the same
+//! operations in the same order, so they agree bit for bit (and with the controller as first
+//! committed: the speed-ups of the simulator changed no result).
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::control::{ControlLaw, LawInput, ReferenceSpec, SlidingSurface};
+use crate::control::{ControlLaw, LawInput, RefPoint, ReferenceSpec, SlidingSurface};
 
 /// What the controller computes at one sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -40,6 +47,18 @@ pub struct Controller<L> {
     voltage_limit: Option<f64>,
 }
 
+/// Inner product `a . x` summed left to right, `((a_0 x_0 + a_1 x_1) + a_2 x_2) + ...`, as
+/// `Iterator::sum` does.
+///
+/// The order is part of the results: every caller (the dynamic [`Controller::output`] and the
+/// fixed-size simulation kernel) uses this function. (Interleaved partial sums were tried: they
+/// shorten the chain of dependent additions but measured no faster overall on the closed loop,
+/// and would have changed every chattering run at the rounding level.)
+#[inline(always)]
+pub fn dot(a: &[f64], x: &[f64]) -> f64 {
+    a.iter().zip(x).map(|(a, b)| a * b).sum()
+}
+
 impl<L: ControlLaw> Controller<L> {
     /// Builds the controller from a designed surface on the design model's A0.
     pub fn new(
@@ -72,7 +91,7 @@ impl<L: ControlLaw> Controller<L> {
 
     #[inline]
     fn surface_part(&self, theta_r: f64, theta_r_dot: f64, x: &[f64]) -> f64 {
-        let sx: f64 = self.sigma_x.iter().zip(x).map(|(a, b)| a * b).sum();
+        let sx = dot(&self.sigma_x, x);
         self.sigma_x[0] * theta_r + self.sigma_x[self.theta_dot] * theta_r_dot - sx
     }
 
@@ -86,13 +105,27 @@ impl<L: ControlLaw> Controller<L> {
         &self.law
     }
 
+    /// Number of states the controller was designed for.
+    pub fn n_states(&self) -> usize {
+        self.sigma_x.len()
+    }
+
     /// Computes s_k and u_k from time, state estimate and integral state.
     #[inline]
     pub fn output(&mut self, t: f64, x: &[f64], z: f64) -> ControlOutput {
         let r = self.reference.eval(t);
+        self.output_at(r, x, z)
+    }
+
+    /// As [`output`](Self::output), with the reference already evaluated at `t_k`
+    /// (`r = reference().eval(t_k)`): a simulator can then share one table of reference points
+    /// between many runs.
+    #[inline]
+    pub fn output_at(&mut self, r: RefPoint, x: &[f64], z: f64) -> ControlOutput {
         let s = self.surface_part(r.theta, r.theta_dot, x) + self.lambda * z;
-        let gx: f64 = self.g.iter().zip(x).map(|(a, b)| a * b).sum();
-        let u_eq = self.sigma_x[0] * r.theta_dot + self.sigma_x[self.theta_dot] * r.theta_ddot
+        let gx = dot(&self.g, x);
+        let u_eq = self.sigma_x[0] * r.theta_dot
+            + self.sigma_x[self.theta_dot] * r.theta_ddot
             + self.lambda * r.theta
             - gx;
         let u_commanded = self.law.control(&LawInput { s, u_eq, x });
@@ -107,5 +140,88 @@ impl<L: ControlLaw> Controller<L> {
             u_eq,
             theta_ref: r.theta,
         }
+    }
+
+    /// The controller's gains as fixed-size arrays, for the simulator's inner loop (`None` if
+    /// the controller is not for `N` states), with mutable access to the law.
+    pub(crate) fn kernel<const N: usize>(&mut self) -> Option<(Kernel<N>, &mut L)> {
+        if self.sigma_x.len() != N || self.g.len() != N {
+            return None;
+        }
+        let mut sigma_x = [0.0; N];
+        let mut g = [0.0; N];
+        sigma_x.copy_from_slice(&self.sigma_x);
+        g.copy_from_slice(&self.g);
+        let kernel = Kernel {
+            sigma_x,
+            g,
+            lambda: self.lambda,
+            sigma_theta: self.sigma_x[0],
+            sigma_theta_dot: self.sigma_x[self.theta_dot],
+            voltage_limit: self.voltage_limit,
+        };
+        Some((kernel, &mut self.law))
+    }
+}
+
+/// [`Controller::output_at`] for a state of known size `N`: the same operations in the same
+/// order (so the same bits), on arrays the compiler unrolls.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Kernel<const N: usize> {
+    sigma_x: [f64; N],
+    g: [f64; N],
+    lambda: f64,
+    sigma_theta: f64,
+    sigma_theta_dot: f64,
+    voltage_limit: Option<f64>,
+}
+
+impl<const N: usize> Kernel<N> {
+    /// See [`Controller::output_at`].
+    #[inline(always)]
+    pub(crate) fn output<L: ControlLaw>(
+        &self,
+        law: &mut L,
+        r: RefPoint,
+        x: &[f64; N],
+        z: f64,
+    ) -> ControlOutput {
+        let sx = dot(&self.sigma_x, x);
+        let s =
+            self.sigma_theta * r.theta + self.sigma_theta_dot * r.theta_dot - sx + self.lambda * z;
+        let gx = dot(&self.g, x);
+        let u_eq = self.sigma_theta * r.theta_dot
+            + self.sigma_theta_dot * r.theta_ddot
+            + self.lambda * r.theta
+            - gx;
+        let u_commanded = law.control(&LawInput { s, u_eq, x });
+        let u = match self.voltage_limit {
+            Some(v) => u_commanded.clamp(-v, v),
+            None => u_commanded,
+        };
+        ControlOutput {
+            u,
+            u_commanded,
+            s,
+            u_eq,
+            theta_ref: r.theta,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dot_sums_left_to_right() {
+        let a: Vec<f64> = (0..7).map(|i| 1.0 + 0.1 * i as f64).collect();
+        let x: Vec<f64> = (0..7).map(|i| 1e-3 * (i as f64 - 3.3)).collect();
+        let mut acc = -0.0;
+        for j in 0..7 {
+            acc += a[j] * x[j];
+        }
+        assert_eq!(dot(&a, &x).to_bits(), acc.to_bits());
+        assert_eq!(dot(&[2.0], &[3.0, 99.0]), 6.0);
     }
 }

@@ -22,12 +22,19 @@ pub fn apply_coefficient_change(ss: &StateSpace, change: &[f64]) -> Result<State
             field: "plant.coefficient_change".into(),
             expected: n,
             found: change.len(),
-            why: format!("one relative change per coefficient a_0..a_{} of the {n}-state model", n - 1),
+            why: format!(
+                "one relative change per coefficient a_0..a_{} of the {n}-state model",
+                n - 1
+            ),
         });
     }
     for (i, c) in change.iter().enumerate() {
         if !c.is_finite() {
-            return Err(Error::invalid(format!("plant.coefficient_change[{i}]"), c, "must be finite"));
+            return Err(Error::invalid(
+                format!("plant.coefficient_change[{i}]"),
+                c,
+                "must be finite",
+            ));
         }
     }
     let rf = reachable_form(&ss.a, &ss.b);
@@ -43,10 +50,14 @@ pub fn apply_coefficient_change(ss: &StateSpace, change: &[f64]) -> Result<State
     }
     let delta = DVector::from_iterator(n, rf.coefficients.iter().zip(change).map(|(a, r)| a * r));
     // w^T = delta^T P^-1  <=>  P^T w = delta
-    let w = rf.p.transpose().lu().solve(&delta).ok_or_else(|| Error::Numerical {
-        routine: "apply_coefficient_change".into(),
-        detail: "the canonical transform is singular".into(),
-    })?;
+    let w =
+        rf.p.transpose()
+            .lu()
+            .solve(&delta)
+            .ok_or_else(|| Error::Numerical {
+                routine: "apply_coefficient_change".into(),
+                detail: "the canonical transform is singular".into(),
+            })?;
     let a = &ss.a - &ss.b * w.transpose();
     StateSpace::new(a, ss.b.clone(), ss.c.clone())
 }
@@ -59,14 +70,24 @@ mod tests {
 
     #[test]
     fn paper_perturbation_scales_the_coefficients() {
-        let p = Plant::new(ArmParams::default(), MotorParams::default(), ModelOptions::default()).unwrap();
+        let p = Plant::new(
+            ArmParams::default(),
+            MotorParams::default(),
+            ModelOptions::default(),
+        )
+        .unwrap();
         let change = [-0.40, 0.32, -0.20, 0.09, 0.40, 0.40];
         let pert = apply_coefficient_change(&p.ss, &change).unwrap();
         let a = char_poly(&p.ss.a);
         let ap = char_poly(&pert.a);
         for i in 1..6 {
             let expected = a[i] * (1.0 + change[i]);
-            assert!((ap[i] - expected).abs() < 1e-6 * expected.abs(), "a_{i}: {} vs {}", ap[i], expected);
+            assert!(
+                (ap[i] - expected).abs() < 1e-6 * expected.abs(),
+                "a_{i}: {} vs {}",
+                ap[i],
+                expected
+            );
         }
         // a_0 = 0: the -40 % on a_0 has no effect (NOTES.md item 5).
         assert!(ap[0].abs() < 1e-6 * a[1]);
