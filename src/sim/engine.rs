@@ -51,7 +51,7 @@ pub enum InitialIntegral {
     #[default]
     OnSurface,
     /// z_0 = 0, as eq. 22 reads literally: the loop must first reach the surface, which takes
-    /// |s_0| / M seconds (about 70 s for M = 0.001 with the default design).
+    /// |s_0| / M seconds (about 4.5 s for M = 0.001 with the default design).
     Zero,
 }
 
