@@ -1,10 +1,13 @@
 //! Benchmarks of the simulation core and of sweeps (issue 5).
 //!
 //! - `step`: one closed-loop period of the paper's 2-mode model (6 states) with law 1, through
-//!   [`Stepper`]: reference (an `exp`), controller, law, exact ZOH update.
+//!   [`Stepper`]: reference (an `exp`), controller, law, exact ZOH update; and the same with the
+//!   reference read from a table (`step_at`), as sweeps do. (The table repeats after 2^16
+//!   steps, which only matters for the values, not for the timing.)
 //! - `simulate_1e6`: a 10 s run at h = 1e-5 s (10^6 steps), law 1 and law 2, through
-//!   `simulate` (the reference evaluated at each step, no signals kept) and through
-//!   `simulate_with_metrics` with a shared reference table (the sweep path, metrics included).
+//!   `simulate` (the reference evaluated at each step, no signals kept), through
+//!   `simulate_with_reference` (the reference read from a table: the loop alone), and through
+//!   `simulate_with_metrics` with the table (the sweep path, the metrics included).
 //! - `sweep_1000`: 1,000 samples of 1 s at h = 1e-4 s (10^7 steps) on the rayon pool (all
 //!   cores unless `RAYON_NUM_THREADS` says otherwise), each on its own plant (J and E drawn).
 //!
@@ -18,11 +21,15 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 
 use flexlink::scenario::Scenario;
 use flexlink::sim::engine::{
-    sample_count, simulate_with_metrics, MetricScratch, ReferenceTable, Stepper,
+    sample_count, simulate_with_metrics, simulate_with_reference, MetricScratch, ReferenceTable,
+    Stepper,
 };
 use flexlink::sim::{simulate, Controller, InitialIntegral};
 use flexlink::study::run::{build_law, design, metric_settings, sim_plant, sim_settings};
 use flexlink::study::sweep::{Plan, Shard};
+
+/// Steps per timed iteration of the `step` benchmarks.
+const BATCH: usize = 1000;
 
 fn scenario(text: &str) -> Scenario {
     Scenario::from_toml(text, "<bench>").expect("valid bench scenario")
@@ -41,9 +48,41 @@ fn step(c: &mut Criterion) {
         None,
     );
     let mut stepper = Stepper::<6, _>::new(&plant, &mut ctl, InitialIntegral::OnSurface).unwrap();
+    // Steps are timed in batches of 1000 with one `black_box` per batch, so that the loop state
+    // stays in registers as in a run (a `black_box` per step forces it through memory).
     let mut g = c.benchmark_group("step");
-    g.throughput(Throughput::Elements(1));
-    g.bench_function("law1_2modes", |b| b.iter(|| black_box(stepper.step())));
+    g.throughput(Throughput::Elements(BATCH as u64));
+    g.bench_function("law1_2modes", |b| {
+        b.iter(|| {
+            let mut sum = 0.0;
+            for _ in 0..BATCH {
+                sum += stepper.step().u;
+            }
+            black_box(sum)
+        })
+    });
+    // The same step with the reference read from a table, as sweeps do (no `exp` per step).
+    let table = ReferenceTable::new(s.reference, s.simulation.step, 1 << 16);
+    let points = table.points();
+    let mut ctl = Controller::new(
+        &d.surface,
+        &d.plant.ss.a,
+        d.plant.theta_dot_index(),
+        s.reference,
+        build_law(&s, &d).unwrap(),
+        None,
+    );
+    let mut stepper = Stepper::<6, _>::new(&plant, &mut ctl, InitialIntegral::OnSurface).unwrap();
+    g.bench_function("law1_2modes_table", |b| {
+        b.iter(|| {
+            let mut sum = 0.0;
+            for _ in 0..BATCH {
+                let k = stepper.samples() & (points.len() - 1);
+                sum += stepper.step_at(points[k]).u;
+            }
+            black_box(sum)
+        })
+    });
     g.finish();
 }
 
@@ -80,6 +119,12 @@ fn simulate_1e6(c: &mut Criterion) {
             s.simulation.step,
             sample_count(s.simulation.step, s.simulation.duration).unwrap(),
         );
+        g.bench_with_input(BenchmarkId::new("simulate_table", law), &(), |b, _| {
+            b.iter(|| {
+                let run = simulate_with_reference(&plant, &mut make(), &settings, &table).unwrap();
+                black_box(run.samples)
+            })
+        });
         let mut scratch = MetricScratch::default();
         let ms = metric_settings(&s);
         g.bench_with_input(BenchmarkId::new("with_metrics_table", law), &(), |b, _| {

@@ -15,7 +15,8 @@
 //!
 //! # Implementation
 //!
-//! One loop serves every entry point ([`simulate`], [`simulate_with_metrics`], [`Stepper`]):
+//! One loop serves every entry point ([`simulate`], [`simulate_with_reference`],
+//! [`simulate_with_metrics`], [`Stepper`]):
 //! it is monomorphised over the state size (2 to 24) so that the state, `Ad` and `bd` are
 //! arrays the compiler unrolls, the controller's gains are copied into arrays of the same size
 //! (a kernel of [`Controller`]), and nothing is allocated per step. Each row of the update is
@@ -225,7 +226,44 @@ pub fn simulate<L: ControlLaw>(
 ) -> Result<Run> {
     let n = plant.discrete.ad.nrows();
     check_step(plant, settings)?;
-    by_size!(n, run_recorded, plant, controller, settings)
+    by_size!(n, run_recorded, plant, controller, settings, None)
+}
+
+/// As [`simulate`], with the reference read from `table` instead of evaluated at each step
+/// (the same bits): for runs that share one reference, where its evaluation (an `exp` per step
+/// for the first-order reference) is a large part of the cost.
+///
+/// Errors: as [`simulate`], and a table that does not tabulate the controller's reference at
+/// the settings' step for the run's samples.
+pub fn simulate_with_reference<L: ControlLaw>(
+    plant: &SimPlant,
+    controller: &mut Controller<L>,
+    settings: &SimSettings,
+    table: &ReferenceTable,
+) -> Result<Run> {
+    let n = plant.discrete.ad.nrows();
+    check_step(plant, settings)?;
+    check_table(table, controller.reference(), settings)?;
+    by_size!(n, run_recorded, plant, controller, settings, Some(table))
+}
+
+fn check_table(
+    table: &ReferenceTable,
+    reference: &ReferenceSpec,
+    settings: &SimSettings,
+) -> Result<()> {
+    let samples = sample_count(settings.step, settings.duration)?;
+    if table.spec != *reference || table.step != settings.step || table.len() < samples {
+        return Err(Error::invalid(
+            "reference table",
+            format!("{} points at h = {}", table.len(), table.step),
+            format!(
+                "must tabulate the controller's reference at h = {} for {samples} samples",
+                settings.step
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// A run summarised by its metrics ([`simulate_with_metrics`]).
@@ -285,20 +323,7 @@ pub fn simulate_with_metrics<L: ControlLaw>(
     check_step(plant, settings)?;
     metric_settings.validate()?;
     if let Some(table) = reference {
-        let samples = sample_count(settings.step, settings.duration)?;
-        if table.spec != *controller.reference()
-            || table.step != settings.step
-            || table.len() < samples
-        {
-            return Err(Error::invalid(
-                "reference table",
-                format!("{} points at h = {}", table.len(), table.step),
-                format!(
-                    "must tabulate the controller's reference at h = {} for {samples} samples",
-                    settings.step
-                ),
-            ));
-        }
+        check_table(table, controller.reference(), settings)?;
     }
     by_size!(
         n,
@@ -489,6 +514,7 @@ fn run_recorded<const N: usize, L: ControlLaw>(
     plant: &SimPlant,
     ctl: &mut Controller<L>,
     st: &SimSettings,
+    table: Option<&ReferenceTable>,
 ) -> Result<Run> {
     let h = st.step;
     let samples = sample_count(h, st.duration)?;
@@ -516,9 +542,15 @@ fn run_recorded<const N: usize, L: ControlLaw>(
             tip_shape: &plant.tip_shape,
             every,
         };
-        closed_loop(&zoh, ctl, st, samples, &reference, &mut rec)?
+        match table {
+            Some(t) => closed_loop(&zoh, ctl, st, samples, t.points(), &mut rec)?,
+            None => closed_loop(&zoh, ctl, st, samples, &reference, &mut rec)?,
+        }
     } else {
-        closed_loop(&zoh, ctl, st, samples, &reference, &mut NoRecorder)?
+        match table {
+            Some(t) => closed_loop(&zoh, ctl, st, samples, t.points(), &mut NoRecorder)?,
+            None => closed_loop(&zoh, ctl, st, samples, &reference, &mut NoRecorder)?,
+        }
     };
     out.diverged = end.diverged_at.is_some();
     out.diverged_at = end.diverged_at;
@@ -1017,9 +1049,15 @@ impl<'c, const N: usize, L: ControlLaw> Stepper<'c, N, L> {
     #[inline]
     pub fn step(&mut self) -> ControlOutput {
         let t = self.k as f64 * self.step;
-        let c = self
-            .kernel
-            .output(self.law, self.reference.eval(t), &self.x, self.z);
+        let r = self.reference.eval(t);
+        self.step_at(r)
+    }
+
+    /// As [`step`](Self::step) with the reference at `t_k` supplied, `r = reference.eval(t_k)`
+    /// (for instance entry k of a [`ReferenceTable`]); the same bits when it is.
+    #[inline]
+    pub fn step_at(&mut self, r: RefPoint) -> ControlOutput {
+        let c = self.kernel.output(self.law, r, &self.x, self.z);
         self.z += self.step * (c.theta_ref - self.x[0]);
         self.x = self.zoh.next(&self.x, c.u);
         self.k += 1;
@@ -1426,6 +1464,20 @@ mod tests {
             assert_eq!(c2, c, "sample {k}");
         }
         assert_eq!(&stepper.state()[..], &run.x_end[..]);
+        let table = ReferenceTable::new(s.reference, s.simulation.step, run.samples);
+        let tabled_run =
+            simulate_with_reference(&plant, &mut make(), &sim_settings(&s, true), &table).unwrap();
+        assert_eq!(tabled_run, run);
+        let mut ctl = make();
+        let mut tabled =
+            Stepper::<6, _>::new(&plant, &mut ctl, InitialIntegral::OnSurface).unwrap();
+        for (k, &r) in table.points().iter().enumerate() {
+            assert_eq!(
+                tabled.step_at(r).u.to_bits(),
+                run.u[k].to_bits(),
+                "sample {k}"
+            );
+        }
         let mut ctl = make();
         assert!(Stepper::<4, _>::new(&plant, &mut ctl, InitialIntegral::Zero).is_err());
     }

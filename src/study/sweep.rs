@@ -77,11 +77,11 @@
 //! error. What the samples share is computed once: the design (pole placement and surface)
 //! when no random key touches `[arm]`, `[motor]`, `[model]` or `[design]`; the simulated
 //! plant's exact discretisation when no random key touches those or `[plant]` or
-//! `[simulation]`; the reference at every sample time (see
-//! [`ReferenceTable`](crate::sim::engine::ReferenceTable)). The exact Euler-Bernoulli
-//! frequencies, which only reports use, are not computed. Each run's metrics come from
-//! [`simulate_with_metrics`](crate::sim::engine::simulate_with_metrics), equal bit for bit to
-//! `flexlink simulate` on the same scenario.
+//! `[simulation]`; the reference at every sample time (a [`ReferenceTable`]). The exact
+//! Euler-Bernoulli frequencies, which only reports use, are not computed. A sample keeps its
+//! five signals in per-thread buffers (40 bytes per step), so a run may have at most
+//! [`MAX_SAMPLE_STEPS`] steps (checked before the sweep starts). Each run's metrics come from
+//! [`simulate_with_metrics`], equal bit for bit to `flexlink simulate` on the same scenario.
 //!
 //! **Ctrl-C** stops taking new samples; those running finish. The completed samples (always the
 //! first `m` of the shard, in its order) are written with their statistics, marked incomplete
@@ -91,7 +91,7 @@
 //! # Output
 //!
 //! All files are written together (never half-written, see
-//! [`Staging`](crate::output::atomic::Staging)):
+//! [`Staging`]):
 //! - `samples.csv`: one row per sample in index order: `index`, `grid_point`, `draw`, the grid
 //!   values, the drawn values (one column per list entry, `key[i]`), `law`, `diverged`,
 //!   `diverged_at` (s), `error` (empty unless the sample could not be built), then every metric
