@@ -38,7 +38,9 @@
 use serde::{Deserialize, Serialize};
 
 use super::controller::{ControlOutput, Controller, Kernel};
-use super::metrics::{MetricSettings, Metrics, WELCH_SEGMENT_LEN};
+use super::metrics::{
+    finite, rise_time, segment_starts, settling_time, MetricSettings, Metrics, WELCH_SEGMENT_LEN,
+};
 use crate::control::{ControlLaw, RefPoint, ReferenceSpec};
 use crate::error::{Error, Result};
 use crate::linalg::Discrete;
@@ -896,43 +898,7 @@ fn metrics_from_buffers(
                 high_frequency_power_fraction(u, mean, h, settings.chattering_cutoff_hz, &mut f);
         }
     }
-    sanitized(m)
-}
-
-fn finite(x: f64) -> Option<f64> {
-    x.is_finite().then_some(x)
-}
-
-/// As `metrics`: the first time the piecewise-linear interpolant of theta reaches `level`.
-fn first_crossing(theta: &[f64], h: f64, level: f64, sign: f64) -> Option<f64> {
-    let k = theta.iter().position(|&y| sign * y >= sign * level)?;
-    if k == 0 {
-        return Some(0.0);
-    }
-    let (y0, y1) = (theta[k - 1], theta[k]);
-    let fraction = ((level - y0) / (y1 - y0)).clamp(0.0, 1.0);
-    finite(((k - 1) as f64 + fraction) * h)
-}
-
-fn rise_time(theta: &[f64], h: f64, target: f64) -> Option<f64> {
-    let sign = target.signum();
-    let t10 = first_crossing(theta, h, 0.1 * target, sign)?;
-    let t90 = first_crossing(theta, h, 0.9 * target, sign)?;
-    finite(t90 - t10)
-}
-
-fn settling_time(theta: &[f64], h: f64, target: f64, band: f64) -> Option<f64> {
-    let half_width = band * target.abs();
-    let Some(j) = theta.iter().rposition(|&y| (y - target).abs() > half_width) else {
-        return Some(0.0);
-    };
-    if j + 1 == theta.len() {
-        return None;
-    }
-    let (y0, y1) = (theta[j], theta[j + 1]);
-    let edge = target + half_width * (y0 - target).signum();
-    let fraction = ((edge - y0) / (y1 - y0)).clamp(0.0, 1.0);
-    finite((j as f64 + fraction) * h)
+    m.sanitized()
 }
 
 fn run_streamed<const N: usize, L: ControlLaw>(
@@ -1080,51 +1046,7 @@ impl<'c, const N: usize, L: ControlLaw> Stepper<'c, N, L> {
     }
 }
 
-// ----- the metric helpers, as in `metrics` -----
-
-fn sanitized(mut m: Metrics) -> Metrics {
-    let Metrics {
-        final_error,
-        max_abs_error,
-        iae,
-        ise,
-        rise_time,
-        settling_time,
-        overshoot,
-        max_abs_deflection,
-        rms_deflection,
-        residual_rms_deflection,
-        max_abs_u,
-        rms_u,
-        control_energy,
-        total_variation_rate,
-        sign_change_rate,
-        high_frequency_power_fraction,
-        sliding_fraction,
-    } = &mut m;
-    for field in [
-        final_error,
-        max_abs_error,
-        iae,
-        ise,
-        rise_time,
-        settling_time,
-        overshoot,
-        max_abs_deflection,
-        rms_deflection,
-        residual_rms_deflection,
-        max_abs_u,
-        rms_u,
-        control_energy,
-        total_variation_rate,
-        sign_change_rate,
-        high_frequency_power_fraction,
-        sliding_fraction,
-    ] {
-        *field = field.filter(|x| x.is_finite());
-    }
-    m
-}
+// ----- FFT scratch for the streamed Welch estimate (the helpers come from `metrics`) -----
 
 struct FftScratch<'a> {
     fft: &'a mut Option<Fft>,
@@ -1188,20 +1110,6 @@ fn high_frequency_power_fraction(
     } else {
         None
     }
-}
-
-fn segment_starts(n: usize, len: usize) -> Vec<usize> {
-    let hop = (len / 2).max(1);
-    let mut starts: Vec<usize> = (0..)
-        .map(|i| i * hop)
-        .take_while(|&start| start + len <= n)
-        .collect();
-    if let Some(&last) = starts.last() {
-        if last + len < n {
-            starts.push(n - len);
-        }
-    }
-    starts
 }
 
 /// The radix-2 decimation-in-time FFT of `metrics`, with each stage's twiddle factors stored

@@ -245,7 +245,7 @@ pub struct Metrics {
 
 impl Metrics {
     /// Replaces any non-finite value by `None` (a last guard; the computations avoid them).
-    fn sanitized(mut self) -> Self {
+    pub(crate) fn sanitized(mut self) -> Self {
         for field in [
             &mut self.final_error,
             &mut self.max_abs_error,
@@ -373,7 +373,7 @@ pub fn sign_changes(s: &[f64]) -> usize {
 }
 
 /// `Some(x)` if `x` is finite.
-fn finite(x: f64) -> Option<f64> {
+pub(crate) fn finite(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
 }
 
@@ -416,7 +416,7 @@ fn rms(x: &[f64]) -> f64 {
 
 /// First time the piecewise-linear interpolant of `theta` reaches `level` in the direction of
 /// `sign` (`sign · theta >= sign · level`).
-fn first_crossing(theta: &[f64], h: f64, level: f64, sign: f64) -> Option<f64> {
+pub(crate) fn first_crossing(theta: &[f64], h: f64, level: f64, sign: f64) -> Option<f64> {
     let k = theta.iter().position(|&y| sign * y >= sign * level)?;
     if k == 0 {
         return Some(0.0);
@@ -426,14 +426,14 @@ fn first_crossing(theta: &[f64], h: f64, level: f64, sign: f64) -> Option<f64> {
     finite(((k - 1) as f64 + fraction) * h)
 }
 
-fn rise_time(theta: &[f64], h: f64, target: f64) -> Option<f64> {
+pub(crate) fn rise_time(theta: &[f64], h: f64, target: f64) -> Option<f64> {
     let sign = target.signum();
     let t10 = first_crossing(theta, h, 0.1 * target, sign)?;
     let t90 = first_crossing(theta, h, 0.9 * target, sign)?;
     finite(t90 - t10)
 }
 
-fn settling_time(theta: &[f64], h: f64, target: f64, band: f64) -> Option<f64> {
+pub(crate) fn settling_time(theta: &[f64], h: f64, target: f64, band: f64) -> Option<f64> {
     let half_width = band * target.abs();
     let Some(j) = theta.iter().rposition(|&y| (y - target).abs() > half_width) else {
         return Some(0.0);
@@ -457,7 +457,7 @@ fn overshoot(theta: &[f64], target: f64) -> Option<f64> {
 
 /// Start indices of the Welch segments of length `len <= n`: hop `len/2`, plus a final
 /// segment ending at the last sample if the hop does not land there.
-fn segment_starts(n: usize, len: usize) -> Vec<usize> {
+pub(crate) fn segment_starts(n: usize, len: usize) -> Vec<usize> {
     let hop = (len / 2).max(1);
     let mut starts: Vec<usize> = (0..)
         .map(|i| i * hop)
