@@ -72,12 +72,14 @@ pub enum Error {
     },
 
     /// Pole placement did not achieve the requested poles to tolerance.
-    #[error("pole placement missed the requested poles: largest relative error {error:.3e} exceeds {tolerance:.1e}")]
+    #[error("pole placement missed the requested poles: largest relative error {error:.3e} exceeds {tolerance:.1e}; the closed-loop eigenvector basis has condition number {eigenvector_condition:.2e} (close or repeated poles make it large: spread them apart)")]
     PlacementFailed {
         /// Largest relative pole error achieved.
         error: f64,
         /// Tolerance.
         tolerance: f64,
+        /// Condition number of the closed-loop eigenvector basis, the problem's sensitivity.
+        eigenvector_condition: f64,
     },
 
     /// A numerical routine failed (singular matrix, no convergence, ...).

@@ -6,6 +6,8 @@
 use nalgebra::DMatrix;
 use serde::Serialize;
 
+use crate::error::{Error, Result};
+
 /// How sign(s) is realised.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub enum Switching {
@@ -57,6 +59,18 @@ pub trait ControlLaw {
     fn name(&self) -> &'static str;
     /// The control voltage u_k.
     fn control(&mut self, input: &LawInput) -> f64;
+    /// As [`control`](Self::control), with `x = input.x` as an array of a size known at
+    /// compile time, for the simulator's inner loop. It must return the same bits as
+    /// `control`; the default calls it, and a law overrides it when fixed-size arithmetic pays
+    /// (law 2's `P^-1 x`).
+    #[inline(always)]
+    fn control_sized<const N: usize>(&mut self, input: &LawInput, x: &[f64; N]) -> f64
+    where
+        Self: Sized,
+    {
+        let _ = x;
+        self.control(input)
+    }
 }
 
 /// Law 1, eq. 32: `u = u_eq + M sign(s)`.
@@ -72,7 +86,7 @@ impl ControlLaw for SignLaw {
     fn name(&self) -> &'static str {
         "sign"
     }
-    #[inline]
+    #[inline(always)]
     fn control(&mut self, i: &LawInput) -> f64 {
         i.u_eq + self.gain * self.switching.eval(i.s)
     }
@@ -85,6 +99,15 @@ impl ControlLaw for SignLaw {
 /// gain `M + sum delta_(i-1) |x_i|` of eq. 36 (NOTES.md item 7): its discontinuity is not
 /// smaller in amplitude than law 1 with that gain; what it buys is an amplitude that shrinks
 /// with the canonical state instead of a fixed worst-case M.
+///
+/// # Arithmetic
+///
+/// The law is evaluated in that form, `u = u_eq + G(x) sign(s)` with
+/// `G(x) = M + sum_i delta_(i-1) |X_i|` ([`equivalent_gain`](Self::equivalent_gain)): `G`
+/// depends on the state only, so a processor computes it while s is still being formed, and
+/// the switching term costs one multiplication after `sign(s)`. Each `X_i` is summed left to
+/// right, `((p_i0 x_0 + p_i1 x_1) + ...)`, and the sum over i left to right after it, then added
+/// to M; the fixed-size path gives the same bits.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SwitchingGainLaw {
     /// Discontinuity gain M = eta, V.
@@ -93,53 +116,101 @@ pub struct SwitchingGainLaw {
     pub delta: Vec<f64>,
     /// sign or boundary layer (applied to s; sign(x_i s) becomes sign(x_i) sat(s/phi)).
     pub switching: Switching,
-    /// P^-1, row-major, n x n.
+    /// P^-1, column-major (column j is entries `j n .. (j + 1) n`), n x n: `X = P^-1 x` is then
+    /// a sum of columns scaled by `x_j`, which vectorises across rows.
     #[serde(skip)]
     p_inv: Vec<f64>,
 }
 
 impl SwitchingGainLaw {
     /// Builds law 2 from its gain, bounds and the canonical transform `P^-1`.
-    pub fn new(gain: f64, delta: Vec<f64>, switching: Switching, p_inv: &DMatrix<f64>) -> Self {
+    ///
+    /// Errors: `p_inv` not square, larger than [`MAX_STATES`], or `delta` without one entry
+    /// per canonical state.
+    pub fn new(
+        gain: f64,
+        delta: Vec<f64>,
+        switching: Switching,
+        p_inv: &DMatrix<f64>,
+    ) -> Result<Self> {
         let n = p_inv.nrows();
-        let p_inv = (0..n * n).map(|k| p_inv[(k / n, k % n)]).collect();
-        Self {
+        if !p_inv.is_square() || n > MAX_STATES {
+            return Err(Error::invalid(
+                "P^-1",
+                format!("{} x {}", n, p_inv.ncols()),
+                format!("must be square with at most {MAX_STATES} rows"),
+            ));
+        }
+        if delta.len() != n {
+            return Err(Error::DimensionMismatch {
+                field: "control.delta".into(),
+                expected: n,
+                found: delta.len(),
+                why: "one bound per canonical coefficient a_0..a_(n-1)".into(),
+            });
+        }
+        Ok(Self {
             gain,
             delta,
             switching,
-            p_inv,
-        }
+            p_inv: p_inv.as_slice().to_vec(),
+        })
     }
 
-    /// The state-dependent gain of eq. 36 at state x: `M + sum delta_(i-1) |X_i|`.
+    /// The state-dependent gain of eq. 36 at state x: `M + sum delta_(i-1) |X_i|`, `X = P^-1 x`.
+    #[inline]
     pub fn equivalent_gain(&self, x: &[f64]) -> f64 {
         let n = self.delta.len();
-        self.gain
-            + (0..n)
-                .map(|i| {
-                    let xi: f64 = (0..n).map(|j| self.p_inv[i * n + j] * x[j]).sum();
-                    self.delta[i] * xi.abs()
-                })
-                .sum::<f64>()
+        let mut canonical = [0.0; MAX_STATES];
+        let canonical = &mut canonical[..n];
+        for (j, (column, &xj)) in self.p_inv.chunks_exact(n).zip(x).enumerate() {
+            for (c, &p) in canonical.iter_mut().zip(column) {
+                *c = if j == 0 { p * xj } else { *c + p * xj };
+            }
+        }
+        self.gain + weighted_abs_sum(&self.delta, canonical)
     }
+
+    /// [`equivalent_gain`](Self::equivalent_gain) for a state of `N` entries (`N` = the
+    /// number of states), with the same operations in the same order; `None` for another `N`.
+    #[inline(always)]
+    fn equivalent_gain_sized<const N: usize>(&self, x: &[f64; N]) -> Option<f64> {
+        let (columns, _) = self.p_inv.as_chunks::<N>();
+        let columns: &[[f64; N]; N] = columns.try_into().ok()?;
+        let mut canonical = columns[0].map(|p| p * x[0]);
+        for (column, &xj) in columns.iter().zip(x).skip(1) {
+            for (c, &p) in canonical.iter_mut().zip(column) {
+                *c += p * xj;
+            }
+        }
+        Some(self.gain + weighted_abs_sum(&self.delta, &canonical))
+    }
+}
+
+/// The largest state the fixed buffers of the laws hold (the simulator's limit).
+pub const MAX_STATES: usize = 24;
+
+/// `sum_i w_i |v_i|`, left to right from -0.0 (as `Iterator::sum`).
+#[inline(always)]
+fn weighted_abs_sum(w: &[f64], v: &[f64]) -> f64 {
+    w.iter().zip(v).map(|(w, v)| w * v.abs()).sum()
 }
 
 impl ControlLaw for SwitchingGainLaw {
     fn name(&self) -> &'static str {
         "switching-gain"
     }
-    #[inline]
+    #[inline(always)]
     fn control(&mut self, i: &LawInput) -> f64 {
-        let n = self.delta.len();
-        let w = self.switching.eval(i.s);
-        let mut kx = 0.0;
-        for r in 0..n {
-            let row = &self.p_inv[r * n..(r + 1) * n];
-            let xr: f64 = row.iter().zip(i.x).map(|(p, x)| p * x).sum();
-            // delta sign(x_i s) x_i = delta |x_i| sign(s); with a boundary layer sign(s) -> sat.
-            kx += self.delta[r] * xr.abs() * w;
+        // delta sign(X_i s) X_i = delta |X_i| sign(s); with a boundary layer sign(s) -> sat.
+        i.u_eq + self.equivalent_gain(i.x) * self.switching.eval(i.s)
+    }
+    #[inline(always)]
+    fn control_sized<const N: usize>(&mut self, i: &LawInput, x: &[f64; N]) -> f64 {
+        match self.equivalent_gain_sized(x) {
+            Some(g) => i.u_eq + g * self.switching.eval(i.s),
+            None => self.control(i),
         }
-        i.u_eq + kx + self.gain * w
     }
 }
 
@@ -159,11 +230,18 @@ impl ControlLaw for AnyLaw {
             AnyLaw::SwitchingGain(l) => l.name(),
         }
     }
-    #[inline]
+    #[inline(always)]
     fn control(&mut self, i: &LawInput) -> f64 {
         match self {
             AnyLaw::Sign(l) => l.control(i),
             AnyLaw::SwitchingGain(l) => l.control(i),
+        }
+    }
+    #[inline(always)]
+    fn control_sized<const N: usize>(&mut self, i: &LawInput, x: &[f64; N]) -> f64 {
+        match self {
+            AnyLaw::Sign(l) => l.control_sized(i, x),
+            AnyLaw::SwitchingGain(l) => l.control_sized(i, x),
         }
     }
 }
@@ -173,14 +251,23 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
-    /// NOTES.md item 7: law 2 equals law 1 with the gain of eq. 36, at every state and s.
+    fn test_p_inv() -> DMatrix<f64> {
+        // Not symmetric, so that a row/column mix-up in the storage would show.
+        DMatrix::from_fn(4, 4, |i, j| {
+            ((i * 7 + j * 3) % 5) as f64 - 2.0 + if i == j { 5.0 } else { 0.1 * j as f64 }
+        })
+    }
+
+    /// Eqs. 37-38 as printed, `u = u_eq + sum k_i X_i + M sign(s)` with
+    /// `k_i = delta_(i-1) sign(X_i s)`, on `X = P^-1 x` from nalgebra: the law, evaluated in
+    /// the eq. 36 form (NOTES.md item 7), gives the same voltage, by both of its paths.
     #[test]
-    fn law_2_is_law_1_with_the_eq_36_gain() {
-        let p_inv = DMatrix::from_fn(4, 4, |i, j| {
-            ((i * 7 + j * 3) % 5) as f64 - 2.0 + if i == j { 5.0 } else { 0.0 }
-        });
+    fn law_2_is_eqs_37_38() {
+        let p_inv = test_p_inv();
         let delta = vec![0.0, 0.3, 1.7, 0.05];
-        let mut law2 = SwitchingGainLaw::new(0.001, delta, Switching::Sign, &p_inv);
+        let mut law2 =
+            SwitchingGainLaw::new(0.001, delta.clone(), Switching::Sign, &p_inv).unwrap();
+        let mut checked = 0;
         for k in 0..50 {
             let x: Vec<f64> = (0..4)
                 .map(|j| ((k * 13 + j * 29) % 17) as f64 - 8.0)
@@ -191,16 +278,67 @@ mod tests {
                 u_eq: 0.37,
                 x: &x,
             };
+            let canonical = &p_inv * nalgebra::DVector::from_column_slice(&x);
+            let sign = |v: f64| {
+                if v > 0.0 {
+                    1.0
+                } else if v < 0.0 {
+                    -1.0
+                } else {
+                    0.0
+                }
+            };
+            let printed = 0.37
+                + (0..4)
+                    .map(|i| delta[i] * sign(canonical[i] * s) * canonical[i])
+                    .sum::<f64>()
+                + 0.001 * sign(s);
+            let u = law2.control(&input);
+            assert_relative_eq!(u, printed, max_relative = 1e-14, epsilon = 1e-15);
+            let xa: [f64; 4] = x.clone().try_into().unwrap();
+            assert_eq!(law2.control_sized(&input, &xa).to_bits(), u.to_bits());
             let mut law1 = SignLaw {
                 gain: law2.equivalent_gain(&x),
                 switching: Switching::Sign,
             };
-            assert_relative_eq!(
-                law2.control(&input),
-                law1.control(&input),
-                max_relative = 1e-14
-            );
+            assert_eq!(law1.control(&input).to_bits(), u.to_bits());
+            checked += usize::from(s != 0.0 && u != 0.37);
         }
+        assert!(checked > 30, "the switching term must be exercised");
+    }
+
+    #[test]
+    fn law_2_with_a_boundary_layer_scales_every_term_by_sat() {
+        let p_inv = test_p_inv();
+        let sat = Switching::Saturation { width: 2.0 };
+        let mut law2 = SwitchingGainLaw::new(0.5, vec![1.0, 0.0, 0.2, 0.0], sat, &p_inv).unwrap();
+        let x = [0.3, -1.0, 2.0, 0.7];
+        let canonical = &p_inv * nalgebra::DVector::from_column_slice(&x);
+        let gain = 0.5 + canonical[0].abs() + 0.2 * canonical[2].abs();
+        let input = LawInput {
+            s: 0.5,
+            u_eq: 0.0,
+            x: &x,
+        };
+        assert_relative_eq!(law2.control(&input), gain * 0.25, max_relative = 1e-14);
+        assert_eq!(
+            law2.control_sized(&input, &x).to_bits(),
+            law2.control(&input).to_bits()
+        );
+    }
+
+    #[test]
+    fn law_2_refuses_mismatched_bounds() {
+        let e = SwitchingGainLaw::new(0.1, vec![0.0; 3], Switching::Sign, &test_p_inv())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("control.delta") && e.contains('3') && e.contains('4'),
+            "{e}"
+        );
+        let big = DMatrix::<f64>::identity(MAX_STATES + 1, MAX_STATES + 1);
+        let delta = vec![0.0; MAX_STATES + 1];
+        assert!(SwitchingGainLaw::new(0.1, delta, Switching::Sign, &big).is_err());
     }
 
     #[test]

@@ -56,6 +56,9 @@ pub struct SlidingSurface {
     pub closed_loop_poles: Vec<Complex<f64>>,
     /// Largest relative pole error.
     pub max_pole_error: f64,
+    /// Condition number of the closed-loop eigenvector basis of the placement
+    /// ([`Placement::eigenvector_condition`](crate::linalg::place::Placement)).
+    pub eigenvector_condition: f64,
     /// Condition number of the (n+1) x (n+1) system solved for (sigma_x, lambda).
     pub surface_condition: f64,
     /// Controllability figures of the design model.
@@ -103,6 +106,7 @@ pub fn design_surface(
         return Err(Error::PlacementFailed {
             error: placement.max_relative_error,
             tolerance: PLACEMENT_TOLERANCE,
+            eigenvector_condition: placement.eigenvector_condition,
         });
     }
     let feedback = placement.gain.clone();
@@ -147,6 +151,7 @@ pub fn design_surface(
         requested_poles: placement.requested,
         closed_loop_poles: placement.achieved,
         max_pole_error: placement.max_relative_error,
+        eigenvector_condition: placement.eigenvector_condition,
         surface_condition,
         controllability,
         canonical,

@@ -23,6 +23,11 @@ pub struct Placement {
     pub achieved: Vec<Complex<f64>>,
     /// Largest relative distance between a requested pole and its matched achieved pole.
     pub max_relative_error: f64,
+    /// 2-norm condition number of the closed-loop eigenvector basis (unit eigenvectors, their
+    /// real and imaginary parts for a conjugate pair) from which the gain is solved: the problem's own sensitivity. Close
+    /// or repeated poles make it large (a single-input closed loop with a repeated pole is
+    /// defective), and with it the distance between the poles asked for and those achieved.
+    pub eigenvector_condition: f64,
 }
 
 /// Places the poles of a single-input pair (python-control's `place`, for one input).
@@ -75,7 +80,7 @@ pub fn place(a: &DMatrix<f64>, b: &DVector<f64>, poles: &[Complex<f64>]) -> Resu
         });
     }
     let f = ControllerHessenberg::new(a, b);
-    let kh = hessenberg_gain(&f, &factors)?;
+    let (kh, eigenvector_condition) = hessenberg_gain(&f, &factors)?;
     let gain = &f.q * kh;
     let closed = a - b * gain.transpose();
     let achieved = try_eigenvalues(&closed)?;
@@ -85,11 +90,13 @@ pub fn place(a: &DMatrix<f64>, b: &DVector<f64>, poles: &[Complex<f64>]) -> Resu
         requested: poles.to_vec(),
         achieved,
         max_relative_error,
+        eigenvector_condition,
     })
 }
 
-/// Solves for the gain in Hessenberg coordinates from one eigenvector per desired pole.
-fn hessenberg_gain(f: &ControllerHessenberg, factors: &[Factor]) -> Result<DVector<f64>> {
+/// Solves for the gain in Hessenberg coordinates from one eigenvector per desired pole; also
+/// returns the condition number of the eigenvector basis.
+fn hessenberg_gain(f: &ControllerHessenberg, factors: &[Factor]) -> Result<(DVector<f64>, f64)> {
     let h = &f.h;
     let n = h.nrows();
     let mut rows = DMatrix::<f64>::zeros(n, n);
@@ -152,9 +159,11 @@ fn hessenberg_gain(f: &ControllerHessenberg, factors: &[Factor]) -> Result<DVect
             r += 1;
         }
     }
+    let condition = super::condition_number(&rows);
     rows.lu()
         .solve(&rhs)
         .filter(|k| k.iter().all(|x| x.is_finite()))
+        .map(|k| (k, condition))
         .ok_or_else(|| Error::Numerical {
             routine: "place".into(),
             detail: "the closed-loop eigenvectors are linearly dependent (repeated poles need a \
@@ -257,7 +266,14 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(200))]
         /// Random controllable systems: the requested poles are achieved (checked by an
-        /// independent eigenvalue computation of A - b k^T).
+        /// independent eigenvalue computation of A - b k^T) to within what the problem's
+        /// conditioning allows. By Bauer-Fike, a closed loop computed with a backward error E
+        /// has its eigenvalues within `kappa(V) ||E||` of the exact ones; rounding in forming
+        /// `A - b k^T` and in the QR algorithm gives `||E|| <~ c n eps (||A|| + ||b|| ||k||)` with c a small constant (4 here), hence
+        /// the bound below (relative to the smallest pole). Random poles can come close to one
+        /// another, which makes kappa(V) large (a single-input closed loop with a repeated pole
+        /// is defective): over 20,000 such draws, 0.4 % missed 1e-6, each with kappa(V) > 7e4,
+        /// and the largest ratio of the error to `eps kappa(V) (||A|| + ||b|| ||k||)` was 2.9.
         #[test]
         fn random_systems_get_their_poles(
             n in 1usize..8,
@@ -281,7 +297,39 @@ mod tests {
                 k += 1;
             }
             let p = place(&a, &b, &poles).unwrap();
-            prop_assert!(p.max_relative_error < 1e-6, "error {} margin {}", p.max_relative_error, c.margin);
+            let smallest = poles.iter().map(|p| p.norm()).fold(f64::INFINITY, f64::min);
+            let bound = 4.0 * n as f64 * f64::EPSILON * p.eigenvector_condition
+                * (a.norm() + b.norm() * p.gain.norm()) / smallest;
+            prop_assert!(
+                p.max_relative_error <= bound,
+                "error {:e} bound {:e} kappa {:e}", p.max_relative_error, bound, p.eigenvector_condition
+            );
+            if p.eigenvector_condition < 1e3 {
+                prop_assert!(p.max_relative_error < 1e-9, "error {:e}", p.max_relative_error);
+            }
         }
+    }
+
+    /// Poles ever closer together: the eigenvector basis loses conditioning and the error
+    /// follows it, so the figure tells a user why a design was refused.
+    #[test]
+    fn close_poles_show_in_the_eigenvector_condition() {
+        let a = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -1.0, -2.0, -0.5]);
+        let b = DVector::from_column_slice(&[0.0, 0.0, 1.0]);
+        let mut last = 0.0;
+        for gap in [1.0, 1e-2, 1e-4] {
+            let poles = [-1.0, -1.0 - gap, -1.0 - 2.0 * gap].map(|r| Complex::new(r, 0.0));
+            let p = place(&a, &b, &poles).unwrap();
+            assert!(
+                p.eigenvector_condition > 10.0 * last,
+                "gap {gap}: {}",
+                p.eigenvector_condition
+            );
+            last = p.eigenvector_condition;
+        }
+        // Distinct, well-separated poles: near machine precision.
+        let poles = [-1.0, -2.0, -3.0].map(|r| Complex::new(r, 0.0));
+        let p = place(&a, &b, &poles).unwrap();
+        assert!(p.eigenvector_condition < 100.0 && p.max_relative_error < 1e-13);
     }
 }

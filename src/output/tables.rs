@@ -134,7 +134,11 @@ pub fn design_tables(s: &Scenario, r: &DesignReport) -> String {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    let _ = writeln!(o, "  max relative pole error: {:.3e}", r.max_pole_error);
+    let _ = writeln!(
+        o,
+        "  max relative pole error: {:.3e} (eigenvector basis condition {:.3e})",
+        r.max_pole_error, r.eigenvector_condition
+    );
     if let Some(sigma) = &r.sigma {
         let _ = writeln!(
             o,

@@ -4,10 +4,13 @@
 //!
 //! # Arithmetic
 //!
-//! The two inner products of each sample, `sigma_x x` and `g x`, are summed left to right by
-//! [`dot`]. [`Controller::output`] and the fixed-size kernel the simulator uses perform the same
-//! operations in the same order, so they agree bit for bit (and with the controller as first
-//! committed: the speed-ups of the simulator changed no result).
+//! The two inner products of each sample, `sigma_x x` and `g x`, are formed by [`dot`] (two
+//! interleaved partial sums), and s adds the state term last:
+//! `s = ((sigma_1 theta_r + sigma_theta' theta_r') + lambda z) - sigma_x x`. Both orders
+//! shorten the chain of dependent operations from the state to u, which bounds the speed of
+//! the closed loop (each sample needs the previous one's state). [`Controller::output`] and the
+//! fixed-size kernel the simulator uses perform the same operations in the same order, so they
+//! agree bit for bit.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -47,16 +50,49 @@ pub struct Controller<L> {
     voltage_limit: Option<f64>,
 }
 
-/// Inner product `a . x` summed left to right, `((a_0 x_0 + a_1 x_1) + a_2 x_2) + ...`, as
-/// `Iterator::sum` does.
+/// Inner product `a . x` as two partial sums, of the even and of the odd terms, each summed
+/// left to right and added at the end: `((a_0 x_0 + a_2 x_2) + ..) + ((a_1 x_1 + a_3 x_3) + ..)`.
 ///
 /// The order is part of the results: every caller (the dynamic [`Controller::output`] and the
-/// fixed-size simulation kernel) uses this function. (Interleaved partial sums were tried: they
-/// shorten the chain of dependent additions but measured no faster overall on the closed loop,
-/// and would have changed every chattering run at the rounding level.)
+/// fixed-size simulation kernel) uses this function. Two chains of n/2 additions instead of one
+/// of n shorten the critical path of the closed loop (a sample waits for `sigma_x x`); the
+/// error bound is that of any recursive summation, `(n - 1) eps sum |a_i x_i|`, or better.
 #[inline(always)]
 pub fn dot(a: &[f64], x: &[f64]) -> f64 {
-    a.iter().zip(x).map(|(a, b)| a * b).sum()
+    let (mut even, mut odd) = (-0.0, -0.0);
+    for (k, (a, x)) in a.iter().zip(x).enumerate() {
+        if k % 2 == 0 {
+            even += a * x;
+        } else {
+            odd += a * x;
+        }
+    }
+    even + odd
+}
+
+/// s from the reference part and the state part, in the documented order.
+#[inline(always)]
+fn sliding_variable(
+    sigma_theta: f64,
+    sigma_theta_dot: f64,
+    lambda: f64,
+    r: &RefPoint,
+    sx: f64,
+    z: f64,
+) -> f64 {
+    ((sigma_theta * r.theta + sigma_theta_dot * r.theta_dot) + lambda * z) - sx
+}
+
+/// u_eq of eq. 26 from the reference and `g x`.
+#[inline(always)]
+fn equivalent_control(
+    sigma_theta: f64,
+    sigma_theta_dot: f64,
+    lambda: f64,
+    r: &RefPoint,
+    gx: f64,
+) -> f64 {
+    ((sigma_theta * r.theta_dot + sigma_theta_dot * r.theta_ddot) + lambda * r.theta) - gx
 }
 
 impl<L: ControlLaw> Controller<L> {
@@ -86,13 +122,16 @@ impl<L: ControlLaw> Controller<L> {
     /// (`s(0) = 0`, NOTES.md item 8).
     pub fn on_surface_integral(&self, x0: &[f64]) -> f64 {
         let r = self.reference.eval(0.0);
-        -(self.surface_part(r.theta, r.theta_dot, x0)) / self.lambda
-    }
-
-    #[inline]
-    fn surface_part(&self, theta_r: f64, theta_r_dot: f64, x: &[f64]) -> f64 {
-        let sx = dot(&self.sigma_x, x);
-        self.sigma_x[0] * theta_r + self.sigma_x[self.theta_dot] * theta_r_dot - sx
+        let sx = dot(&self.sigma_x, x0);
+        let part = sliding_variable(
+            self.sigma_x[0],
+            self.sigma_x[self.theta_dot],
+            0.0,
+            &r,
+            sx,
+            0.0,
+        );
+        -part / self.lambda
     }
 
     /// The reference used.
@@ -122,12 +161,9 @@ impl<L: ControlLaw> Controller<L> {
     /// between many runs.
     #[inline]
     pub fn output_at(&mut self, r: RefPoint, x: &[f64], z: f64) -> ControlOutput {
-        let s = self.surface_part(r.theta, r.theta_dot, x) + self.lambda * z;
-        let gx = dot(&self.g, x);
-        let u_eq = self.sigma_x[0] * r.theta_dot
-            + self.sigma_x[self.theta_dot] * r.theta_ddot
-            + self.lambda * r.theta
-            - gx;
+        let (st, std) = (self.sigma_x[0], self.sigma_x[self.theta_dot]);
+        let s = sliding_variable(st, std, self.lambda, &r, dot(&self.sigma_x, x), z);
+        let u_eq = equivalent_control(st, std, self.lambda, &r, dot(&self.g, x));
         let u_commanded = self.law.control(&LawInput { s, u_eq, x });
         let u = match self.voltage_limit {
             Some(v) => u_commanded.clamp(-v, v),
@@ -186,15 +222,10 @@ impl<const N: usize> Kernel<N> {
         x: &[f64; N],
         z: f64,
     ) -> ControlOutput {
-        let sx = dot(&self.sigma_x, x);
-        let s =
-            self.sigma_theta * r.theta + self.sigma_theta_dot * r.theta_dot - sx + self.lambda * z;
-        let gx = dot(&self.g, x);
-        let u_eq = self.sigma_theta * r.theta_dot
-            + self.sigma_theta_dot * r.theta_ddot
-            + self.lambda * r.theta
-            - gx;
-        let u_commanded = law.control(&LawInput { s, u_eq, x });
+        let (st, std) = (self.sigma_theta, self.sigma_theta_dot);
+        let s = sliding_variable(st, std, self.lambda, &r, dot(&self.sigma_x, x), z);
+        let u_eq = equivalent_control(st, std, self.lambda, &r, dot(&self.g, x));
+        let u_commanded = law.control_sized(&LawInput { s, u_eq, x }, x);
         let u = match self.voltage_limit {
             Some(v) => u_commanded.clamp(-v, v),
             None => u_commanded,
@@ -214,14 +245,21 @@ mod tests {
     use super::*;
 
     #[test]
-    fn dot_sums_left_to_right() {
+    fn dot_sums_even_and_odd_terms_apart() {
         let a: Vec<f64> = (0..7).map(|i| 1.0 + 0.1 * i as f64).collect();
         let x: Vec<f64> = (0..7).map(|i| 1e-3 * (i as f64 - 3.3)).collect();
-        let mut acc = -0.0;
-        for j in 0..7 {
-            acc += a[j] * x[j];
+        let (mut even, mut odd) = (a[0] * x[0], a[1] * x[1]);
+        for j in 2..7 {
+            if j % 2 == 0 {
+                even += a[j] * x[j];
+            } else {
+                odd += a[j] * x[j];
+            }
         }
-        assert_eq!(dot(&a, &x).to_bits(), acc.to_bits());
+        assert_eq!(dot(&a, &x).to_bits(), (even + odd).to_bits());
+        // Zip semantics, and an order a single left-to-right sum would round differently.
         assert_eq!(dot(&[2.0], &[3.0, 99.0]), 6.0);
+        // Left to right, ((1e16 + 1) - 1e16) + 1 would give 1 (1e16 + 1 rounds to 1e16).
+        assert_eq!(dot(&[1.0; 4], &[1e16, 1.0, -1e16, 1.0]), 2.0);
     }
 }

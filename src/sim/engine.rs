@@ -20,9 +20,15 @@
 //! it is monomorphised over the state size (2 to 24) so that the state, `Ad` and `bd` are
 //! arrays the compiler unrolls, the controller's gains are copied into arrays of the same size
 //! (a kernel of [`Controller`]), and nothing is allocated per step. Each row of the update is
-//! `((bd_i u_k + Ad_i0 x_0) + Ad_i1 x_1) + ...`, summed left to right. All entry points perform
-//! the same operations in the same order, so a run gives the same bits whichever is used, and
-//! the same bits as the engine as first committed.
+//! `((Ad_i0 x_0 + Ad_i1 x_1) + ...) + bd_i u_k`: the input comes last, so that `Ad x` is formed
+//! while the controller is still computing `u_k` (the speed of the loop is set by the chain of
+//! dependent operations from `x_k` to `x_(k+1)`, not by the operation count). All entry points
+//! perform the same operations in the same order, so a run gives the same bits whichever is
+//! used.
+//!
+//! [`simulate`] and [`simulate_with_reference`] look at the Ctrl-C flag
+//! ([`interrupted`]) every 65,536 steps and return [`Error::Interrupted`] when it is set;
+//! [`simulate_with_metrics`] (sweeps, whose samples are short and must finish) does not.
 //!
 //! [`simulate_with_metrics`] is the path for sweeps, which need the metrics and not the
 //! signals. It writes the signals into buffers reused from run to run ([`MetricScratch`]:
@@ -44,6 +50,7 @@ use super::metrics::{
 use crate::control::{ControlLaw, RefPoint, ReferenceSpec};
 use crate::error::{Error, Result};
 use crate::linalg::Discrete;
+use crate::output::atomic::interrupted;
 
 /// How the integral state z starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -371,36 +378,44 @@ struct LoopEnd<const N: usize> {
     x: [f64; N],
 }
 
-/// The plant's ZOH matrices as arrays.
+/// The plant's ZOH matrices as arrays, `Ad` by columns.
 #[derive(Clone, Copy)]
 struct Zoh<const N: usize> {
-    ad: [[f64; N]; N],
+    /// Column j of `Ad`.
+    columns: [[f64; N]; N],
     bd: [f64; N],
 }
 
 impl<const N: usize> Zoh<N> {
     fn new(plant: &SimPlant) -> Self {
-        let mut ad = [[0.0; N]; N];
+        let mut columns = [[0.0; N]; N];
         let mut bd = [0.0; N];
-        for (i, (row, b)) in ad.iter_mut().zip(bd.iter_mut()).enumerate() {
-            for (j, a) in row.iter_mut().enumerate() {
+        for (j, column) in columns.iter_mut().enumerate() {
+            for (i, a) in column.iter_mut().enumerate() {
                 *a = plant.discrete.ad[(i, j)];
             }
+        }
+        for (i, b) in bd.iter_mut().enumerate() {
             *b = plant.discrete.bd[i];
         }
-        Self { ad, bd }
+        Self { columns, bd }
     }
 
-    /// `Ad x + bd u`, row by row as `((bd_i u + Ad_i0 x_0) + Ad_i1 x_1) + ...`.
+    /// `Ad x + bd u`, each row as `((Ad_i0 x_0 + Ad_i1 x_1) + ...) + bd_i u`.
+    ///
+    /// u comes last because it is the last input ready: `Ad x` is formed while the controller
+    /// computes u, and only one multiply-add per row waits for it. Column by column, the rows
+    /// advance together (a vector operation per column).
     #[inline(always)]
     fn next(&self, x: &[f64; N], u: f64) -> [f64; N] {
-        let mut next = [0.0; N];
-        for ((out, row), b) in next.iter_mut().zip(&self.ad).zip(&self.bd) {
-            let mut acc = b * u;
-            for (a, xj) in row.iter().zip(x) {
-                acc += a * xj;
+        let mut next = self.columns[0].map(|a| a * x[0]);
+        for (column, xj) in self.columns.iter().zip(x).skip(1) {
+            for (out, a) in next.iter_mut().zip(column) {
+                *out += a * xj;
             }
-            *out = acc;
+        }
+        for (out, b) in next.iter_mut().zip(&self.bd) {
+            *out += b * u;
         }
         next
     }
@@ -434,7 +449,14 @@ fn wrong_size(n: usize) -> Error {
     )
 }
 
+/// Steps between two looks at the interrupt flag in interruptible runs (about a millisecond).
+const POLL_EVERY: usize = 1 << 16;
+
 /// The closed loop itself.
+///
+/// With `interruptible`, it looks at [`interrupted`] every [`POLL_EVERY`] steps and returns
+/// [`Error::Interrupted`] when it is set; the loop runs in chunks between those looks, so the
+/// inner loop is the same.
 #[inline(always)]
 fn closed_loop<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Recorder<N>>(
     zoh: &Zoh<N>,
@@ -443,6 +465,7 @@ fn closed_loop<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Recorder
     samples: usize,
     refs: &R,
     rec: &mut K,
+    interruptible: bool,
 ) -> Result<LoopEnd<N>> {
     let h = st.step;
     let mut x = [0.0; N];
@@ -451,17 +474,33 @@ fn closed_loop<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Recorder
     let (kernel, law) = ctl.kernel::<N>().ok_or_else(|| wrong_size(n_states))?;
     let mut k = 0;
     let mut diverged_at = None;
-    while k < samples {
-        let t = k as f64 * h;
-        let c = kernel.output(law, refs.at(k, t), &x, z);
-        if diverges(&x, &c, st) {
-            diverged_at = Some(t);
-            break;
+    'run: while k < samples {
+        let chunk_end = if interruptible {
+            samples.min(k + POLL_EVERY)
+        } else {
+            samples
+        };
+        while k < chunk_end {
+            let t = k as f64 * h;
+            let c = kernel.output(law, refs.at(k, t), &x, z);
+            if diverges(&x, &c, st) {
+                diverged_at = Some(t);
+                break 'run;
+            }
+            rec.record(k, &x, &c);
+            z += h * (c.theta_ref - x[0]);
+            x = zoh.next(&x, c.u);
+            k += 1;
         }
-        rec.record(k, &x, &c);
-        z += h * (c.theta_ref - x[0]);
-        x = zoh.next(&x, c.u);
-        k += 1;
+        if interruptible && k < samples && interrupted() {
+            return Err(Error::Interrupted {
+                completed: format!(
+                    "the simulation stopped at t = {} s of {} s ({k} of {samples} steps)",
+                    k as f64 * h,
+                    samples as f64 * h
+                ),
+            });
+        }
     }
     Ok(LoopEnd {
         samples: k,
@@ -545,13 +584,13 @@ fn run_recorded<const N: usize, L: ControlLaw>(
             every,
         };
         match table {
-            Some(t) => closed_loop(&zoh, ctl, st, samples, t.points(), &mut rec)?,
-            None => closed_loop(&zoh, ctl, st, samples, &reference, &mut rec)?,
+            Some(t) => closed_loop(&zoh, ctl, st, samples, t.points(), &mut rec, true)?,
+            None => closed_loop(&zoh, ctl, st, samples, &reference, &mut rec, true)?,
         }
     } else {
         match table {
-            Some(t) => closed_loop(&zoh, ctl, st, samples, t.points(), &mut NoRecorder)?,
-            None => closed_loop(&zoh, ctl, st, samples, &reference, &mut NoRecorder)?,
+            Some(t) => closed_loop(&zoh, ctl, st, samples, t.points(), &mut NoRecorder, true)?,
+            None => closed_loop(&zoh, ctl, st, samples, &reference, &mut NoRecorder, true)?,
         }
     };
     out.diverged = end.diverged_at.is_some();
@@ -932,10 +971,10 @@ fn run_streamed<const N: usize, L: ControlLaw>(
         s: &mut scratch.s[..samples],
     };
     let end = match table {
-        Some(t) => closed_loop(&zoh, ctl, st, samples, t.points(), &mut rec)?,
+        Some(t) => closed_loop(&zoh, ctl, st, samples, t.points(), &mut rec, false)?,
         None => {
             let reference = *ctl.reference();
-            closed_loop(&zoh, ctl, st, samples, &reference, &mut rec)?
+            closed_loop(&zoh, ctl, st, samples, &reference, &mut rec, false)?
         }
     };
     let metrics = metrics_from_buffers(scratch, end.samples, h, ms);
@@ -1423,9 +1462,14 @@ mod tests {
         let mut z = -(sx[0] * r0.theta + sx[td] * r0.theta_dot - 0.0) / lambda;
         for k in 0..run.samples {
             let r = s.reference.eval(k as f64 * h);
-            let sum = |a: &[f64]| a.iter().zip(&x).fold(-0.0, |acc, (a, b)| acc + a * b);
-            let sv = sx[0] * r.theta + sx[td] * r.theta_dot - sum(sx) + lambda * z;
-            let ueq = sx[0] * r.theta_dot + sx[td] * r.theta_ddot + lambda * r.theta - sum(&g);
+            // Even and odd terms summed apart, then added (`controller::dot`).
+            let sum = |a: &[f64]| {
+                let even = (0..n).step_by(2).fold(-0.0, |acc, j| acc + a[j] * x[j]);
+                let odd = (1..n).step_by(2).fold(-0.0, |acc, j| acc + a[j] * x[j]);
+                even + odd
+            };
+            let sv = ((sx[0] * r.theta + sx[td] * r.theta_dot) + lambda * z) - sum(sx);
+            let ueq = ((sx[0] * r.theta_dot + sx[td] * r.theta_ddot) + lambda * r.theta) - sum(&g);
             let u = law.control(&crate::control::LawInput {
                 s: sv,
                 u_eq: ueq,
@@ -1439,11 +1483,11 @@ mod tests {
             z += h * (r.theta - x[0]);
             let mut next = vec![0.0; n];
             for (i, out) in next.iter_mut().enumerate() {
-                let mut acc = bd[i] * u;
-                for j in 0..n {
+                let mut acc = ad[(i, 0)] * x[0];
+                for j in 1..n {
                     acc += ad[(i, j)] * x[j];
                 }
-                *out = acc;
+                *out = acc + bd[i] * u;
             }
             x = next;
         }

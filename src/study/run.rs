@@ -112,7 +112,7 @@ pub fn build_law(s: &Scenario, d: &Designed) -> Result<AnyLaw> {
                 delta,
                 switching,
                 p_inv,
-            ))
+            )?)
         }
     })
 }
@@ -246,6 +246,8 @@ pub struct DesignReport {
     pub closed_loop_poles: Vec<[f64; 2]>,
     /// Largest relative pole error.
     pub max_pole_error: f64,
+    /// Condition number of the placement's closed-loop eigenvector basis.
+    pub eigenvector_condition: f64,
     /// Condition number of the surface system.
     pub surface_condition: f64,
 }
@@ -292,6 +294,7 @@ impl DesignReport {
             feedback: s.feedback.iter().copied().collect(),
             closed_loop_poles: pairs(&s.closed_loop_poles),
             max_pole_error: s.max_pole_error,
+            eigenvector_condition: s.eigenvector_condition,
             surface_condition: s.surface_condition,
         }
     }
