@@ -7,6 +7,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
 use flexlink::output::atomic::{check_output_dir, Staging};
+use flexlink::output::json::to_json;
 use flexlink::output::tables;
 use flexlink::scenario::Scenario;
 use flexlink::study::{self, DesignReport, RunSummary};
@@ -130,18 +131,40 @@ fn run(cli: Cli) -> Result<()> {
         }) => {
             let s = load(Some(&scenario))?;
             check_output_dir(&output)?;
-            let r = study::run_scenario(&s).with_context(|| origin(Some(&scenario)))?;
-            warn_conditioning(&r.designed);
-            let mut stage = Staging::new(&output)?;
-            if !summary_only {
+            let nothing = |e: flexlink::Error| match e {
+                flexlink::Error::Interrupted { completed } => flexlink::Error::Interrupted {
+                    completed: format!("{completed}; nothing was written to {}", output.display()),
+                },
+                e => e,
+            };
+            let with_origin = || origin(Some(&scenario));
+            let mut stage;
+            let line;
+            if summary_only {
+                // The streaming path: the same metrics, without keeping the signals.
+                let r = study::run::run_scenario_metrics(&s, true)
+                    .map_err(nothing)
+                    .with_context(with_origin)?;
+                warn_conditioning(&r.designed);
+                let summary = RunSummary::from_metrics(&s, &r);
+                stage = Staging::new(&output)?;
+                stage.write("summary.json", to_json(&summary)?.as_bytes())?;
+                line = tables::run_line(&summary);
+            } else {
+                let designed = study::design(&s).with_context(with_origin)?;
+                let r = study::run::run_designed(&s, designed, true)
+                    .map_err(nothing)
+                    .with_context(with_origin)?;
+                warn_conditioning(&r.designed);
+                stage = Staging::new(&output)?;
                 let (_, file) = stage.create("timeseries.csv")?;
                 flexlink::output::csv::write_timeseries(file, &r)?;
+                let summary = RunSummary::new(&s, &r);
+                stage.write("summary.json", to_json(&summary)?.as_bytes())?;
+                line = tables::run_line(&summary);
             }
-            let summary = RunSummary::new(&s, &r);
-            let json = flexlink::output::json::to_json(&summary)?;
-            stage.write("summary.json", json.as_bytes())?;
             let files = stage.commit()?;
-            print!("{}", tables::run_line(&s, &r));
+            print!("{line}");
             for f in files {
                 println!("wrote {}", f.display());
             }

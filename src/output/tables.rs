@@ -3,7 +3,8 @@
 use std::fmt::Write;
 
 use crate::scenario::Scenario;
-use crate::study::{DesignReport, ScenarioRun};
+use crate::study::run::RunSummary;
+use crate::study::DesignReport;
 
 fn opt(v: Option<f64>) -> String {
     v.map_or("-".to_string(), |x| format!("{x:.4e}"))
@@ -166,16 +167,16 @@ pub fn design_tables(s: &Scenario, r: &DesignReport) -> String {
 }
 
 /// One line per run with the key results.
-pub fn run_line(s: &Scenario, r: &ScenarioRun) -> String {
-    let m = &r.metrics;
+pub fn run_line(r: &RunSummary) -> String {
+    let (s, m) = (r.scenario, r.metrics);
     format!(
         "{}: law {}, M = {}, {} samples, {}; final error {}, max |u| {}, TV(u) {} V/s, residual tip RMS {} m\n",
         s.name.as_deref().unwrap_or("scenario"),
         r.law,
         s.control.gain,
-        r.run.samples,
-        if r.run.diverged {
-            format!("DIVERGED at t = {:.4} s", r.run.diverged_at.unwrap_or(r.run.t_end))
+        r.samples,
+        if r.diverged {
+            format!("DIVERGED at t = {:.4} s", r.diverged_at.unwrap_or(r.t_end))
         } else {
             "bounded".to_string()
         },

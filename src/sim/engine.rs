@@ -26,9 +26,8 @@
 //! perform the same operations in the same order, so a run gives the same bits whichever is
 //! used.
 //!
-//! [`simulate`] and [`simulate_with_reference`] look at the Ctrl-C flag
-//! ([`interrupted`]) every 65,536 steps and return [`Error::Interrupted`] when it is set;
-//! [`simulate_with_metrics`] (sweeps, whose samples are short and must finish) does not.
+//! With [`SimSettings::interruptible`], every entry point looks at the Ctrl-C flag
+//! ([`interrupted`]) every 65,536 steps and returns [`Error::Interrupted`] when it is set.
 //!
 //! [`simulate_with_metrics`] is the path for sweeps, which need the metrics and not the
 //! signals. It writes the signals into buffers reused from run to run ([`MetricScratch`]:
@@ -83,6 +82,10 @@ pub struct SimSettings {
     pub max_voltage: f64,
     /// Whether to keep the scalar signals (false for sweeps that only need the summary).
     pub keep_signals: bool,
+    /// Whether the run stops with [`Error::Interrupted`] when the process's Ctrl-C flag
+    /// ([`interrupted`]) is set; looked at every 65,536 steps. The command line sets it for
+    /// `flexlink simulate`; library callers that do not install the handler leave it false.
+    pub interruptible: bool,
 }
 
 /// The recorded closed-loop run.
@@ -584,13 +587,45 @@ fn run_recorded<const N: usize, L: ControlLaw>(
             every,
         };
         match table {
-            Some(t) => closed_loop(&zoh, ctl, st, samples, t.points(), &mut rec, true)?,
-            None => closed_loop(&zoh, ctl, st, samples, &reference, &mut rec, true)?,
+            Some(t) => closed_loop(
+                &zoh,
+                ctl,
+                st,
+                samples,
+                t.points(),
+                &mut rec,
+                st.interruptible,
+            )?,
+            None => closed_loop(
+                &zoh,
+                ctl,
+                st,
+                samples,
+                &reference,
+                &mut rec,
+                st.interruptible,
+            )?,
         }
     } else {
         match table {
-            Some(t) => closed_loop(&zoh, ctl, st, samples, t.points(), &mut NoRecorder, true)?,
-            None => closed_loop(&zoh, ctl, st, samples, &reference, &mut NoRecorder, true)?,
+            Some(t) => closed_loop(
+                &zoh,
+                ctl,
+                st,
+                samples,
+                t.points(),
+                &mut NoRecorder,
+                st.interruptible,
+            )?,
+            None => closed_loop(
+                &zoh,
+                ctl,
+                st,
+                samples,
+                &reference,
+                &mut NoRecorder,
+                st.interruptible,
+            )?,
         }
     };
     out.diverged = end.diverged_at.is_some();
@@ -971,10 +1006,26 @@ fn run_streamed<const N: usize, L: ControlLaw>(
         s: &mut scratch.s[..samples],
     };
     let end = match table {
-        Some(t) => closed_loop(&zoh, ctl, st, samples, t.points(), &mut rec, false)?,
+        Some(t) => closed_loop(
+            &zoh,
+            ctl,
+            st,
+            samples,
+            t.points(),
+            &mut rec,
+            st.interruptible,
+        )?,
         None => {
             let reference = *ctl.reference();
-            closed_loop(&zoh, ctl, st, samples, &reference, &mut rec, false)?
+            closed_loop(
+                &zoh,
+                ctl,
+                st,
+                samples,
+                &reference,
+                &mut rec,
+                st.interruptible,
+            )?
         }
     };
     let metrics = metrics_from_buffers(scratch, end.samples, h, ms);

@@ -10,6 +10,7 @@ use crate::error::{Error, Result};
 use crate::linalg::c2d;
 use crate::physics::{exact_frequencies, Plant};
 use crate::scenario::{LawKind, Scenario};
+use crate::sim::engine::{simulate_with_metrics, MetricScratch, StreamedRun};
 use crate::sim::{
     apply_coefficient_change, simulate, Controller, MetricSettings, Metrics, Run, Signals,
     SimPlant, SimSettings,
@@ -127,6 +128,7 @@ pub fn sim_settings(s: &Scenario, keep_signals: bool) -> SimSettings {
         max_tracking_error: s.simulation.max_tracking_error,
         max_voltage: s.simulation.max_voltage,
         keep_signals,
+        interruptible: false,
     }
 }
 
@@ -157,23 +159,20 @@ pub struct ScenarioRun {
 /// Designs, builds the plant and the law, simulates and computes the metrics.
 pub fn run_scenario(s: &Scenario) -> Result<ScenarioRun> {
     let designed = design(s)?;
-    run_designed(s, designed)
+    run_designed(s, designed, false)
 }
 
-/// As [`run_scenario`], reusing a design (sweeps whose samples share the design model).
-pub fn run_designed(s: &Scenario, designed: Designed) -> Result<ScenarioRun> {
+/// As [`run_scenario`], reusing a design; `interruptible` as [`SimSettings::interruptible`].
+pub fn run_designed(s: &Scenario, designed: Designed, interruptible: bool) -> Result<ScenarioRun> {
     let plant = sim_plant(s)?;
     let law = build_law(s, &designed)?;
     let name = crate::control::ControlLaw::name(&law);
-    let mut ctl = Controller::new(
-        &designed.surface,
-        &designed.plant.ss.a,
-        designed.plant.theta_dot_index(),
-        s.reference,
-        law,
-        s.actuator.voltage_limit,
-    );
-    let run = simulate(&plant, &mut ctl, &sim_settings(s, true))?;
+    let mut ctl = controller(s, &designed, law);
+    let settings = SimSettings {
+        interruptible,
+        ..sim_settings(s, true)
+    };
+    let run = simulate(&plant, &mut ctl, &settings)?;
     let metrics = crate::sim::metrics::compute(
         &Signals {
             step: run.step,
@@ -190,6 +189,58 @@ pub fn run_designed(s: &Scenario, designed: Designed) -> Result<ScenarioRun> {
         law: name,
         run,
         metrics,
+    })
+}
+
+/// The scenario's controller on its design.
+fn controller(s: &Scenario, d: &Designed, law: AnyLaw) -> Controller<AnyLaw> {
+    Controller::new(
+        &d.surface,
+        &d.plant.ss.a,
+        d.plant.theta_dot_index(),
+        s.reference,
+        law,
+        s.actuator.voltage_limit,
+    )
+}
+
+/// One scenario, designed and simulated for its metrics only (`simulate --summary-only`).
+#[derive(Debug, Clone)]
+pub struct ScenarioMetrics {
+    /// The design.
+    pub designed: Designed,
+    /// The law's name.
+    pub law: &'static str,
+    /// The run, summarised.
+    pub run: StreamedRun,
+}
+
+/// As [`run_scenario`] without keeping the signals: the metrics come from
+/// [`simulate_with_metrics`], equal bit for bit to those of [`run_scenario`], in about half
+/// the time and without the memory of the signals. `interruptible` as
+/// [`SimSettings::interruptible`].
+pub fn run_scenario_metrics(s: &Scenario, interruptible: bool) -> Result<ScenarioMetrics> {
+    let designed = design(s)?;
+    let plant = sim_plant(s)?;
+    let law = build_law(s, &designed)?;
+    let name = crate::control::ControlLaw::name(&law);
+    let mut ctl = controller(s, &designed, law);
+    let settings = SimSettings {
+        interruptible,
+        ..sim_settings(s, false)
+    };
+    let run = simulate_with_metrics(
+        &plant,
+        &mut ctl,
+        &settings,
+        &metric_settings(s),
+        None,
+        &mut MetricScratch::default(),
+    )?;
+    Ok(ScenarioMetrics {
+        designed,
+        law: name,
+        run,
     })
 }
 
@@ -329,6 +380,20 @@ impl<'a> RunSummary<'a> {
             design: DesignReport::new(&r.designed),
             law: r.law,
             metrics: &r.metrics,
+            diverged: r.run.diverged,
+            diverged_at: r.run.diverged_at,
+            t_end: r.run.t_end,
+            samples: r.run.samples,
+        }
+    }
+
+    /// The same summary from a run without signals ([`run_scenario_metrics`]).
+    pub fn from_metrics(scenario: &'a Scenario, r: &'a ScenarioMetrics) -> Self {
+        Self {
+            scenario,
+            design: DesignReport::new(&r.designed),
+            law: r.law,
+            metrics: &r.run.metrics,
             diverged: r.run.diverged,
             diverged_at: r.run.diverged_at,
             t_end: r.run.t_end,
