@@ -425,12 +425,16 @@ impl<const N: usize> Zoh<N> {
 }
 
 /// The divergence test of the module documentation.
+///
+/// Evaluated without short-circuits (`|` rather than `||`): the tests become a few vector
+/// comparisons and one branch, which is almost never taken.
 #[inline(always)]
 fn diverges<const N: usize>(x: &[f64; N], c: &ControlOutput, st: &SimSettings) -> bool {
-    !c.u.is_finite()
-        || x.iter().any(|v| !v.is_finite())
-        || (x[0] - c.theta_ref).abs() > st.max_tracking_error
-        || c.u.abs() > st.max_voltage
+    let mut not_finite = !c.u.is_finite();
+    for v in x {
+        not_finite |= !v.is_finite();
+    }
+    not_finite | ((x[0] - c.theta_ref).abs() > st.max_tracking_error) | (c.u.abs() > st.max_voltage)
 }
 
 fn initial_integral<L: ControlLaw, const N: usize>(
@@ -455,13 +459,80 @@ fn wrong_size(n: usize) -> Error {
 /// Steps between two looks at the interrupt flag in interruptible runs (about a millisecond).
 const POLL_EVERY: usize = 1 << 16;
 
+/// The closed loop, compiled twice: for the baseline x86-64 instruction set and, chosen at
+/// run time when the processor has it, for AVX2 (vectors of four doubles instead of two, for
+/// the column updates of `Ad x` and `P^-1 x`). Both perform the same IEEE operations in the
+/// same order (Rust never contracts `a * b + c` into a fused multiply-add, and vectorising
+/// the independent rows changes no rounding), so they give the same bits; a test checks it.
+#[inline(always)]
+fn closed_loop<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Recorder<N>>(
+    zoh: &Zoh<N>,
+    ctl: &mut Controller<L>,
+    st: &SimSettings,
+    samples: usize,
+    refs: &R,
+    rec: &mut K,
+    interruptible: bool,
+) -> Result<LoopEnd<N>> {
+    #[cfg(target_arch = "x86_64")]
+    if wide_vectors() {
+        // SAFETY: `wide_vectors` checked at run time that the processor supports AVX2, the
+        // only requirement of `closed_loop_avx2`.
+        return unsafe { closed_loop_avx2(zoh, ctl, st, samples, refs, rec, interruptible) };
+    }
+    closed_loop_body(zoh, ctl, st, samples, refs, rec, interruptible)
+}
+
+/// Whether to run the AVX2 build of the loop: the processor has AVX2 and the baseline has not
+/// been forced ([`force_baseline_loop`]).
+#[cfg(target_arch = "x86_64")]
+fn wide_vectors() -> bool {
+    !BASELINE_ONLY.load(std::sync::atomic::Ordering::Relaxed)
+        && std::arch::is_x86_feature_detected!("avx2")
+}
+
+#[cfg(target_arch = "x86_64")]
+static BASELINE_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Runs every later loop on the baseline instruction set even where AVX2 is available (for the
+/// test that both builds agree bit for bit, and for benchmarks); returns the previous setting.
+pub fn force_baseline_loop(baseline: bool) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        BASELINE_ONLY.swap(baseline, std::sync::atomic::Ordering::Relaxed)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = baseline;
+        true
+    }
+}
+
+/// [`closed_loop_body`] compiled for AVX2.
+///
+/// # Safety
+/// The processor must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn closed_loop_avx2<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Recorder<N>>(
+    zoh: &Zoh<N>,
+    ctl: &mut Controller<L>,
+    st: &SimSettings,
+    samples: usize,
+    refs: &R,
+    rec: &mut K,
+    interruptible: bool,
+) -> Result<LoopEnd<N>> {
+    closed_loop_body(zoh, ctl, st, samples, refs, rec, interruptible)
+}
+
 /// The closed loop itself.
 ///
 /// With `interruptible`, it looks at [`interrupted`] every [`POLL_EVERY`] steps and returns
 /// [`Error::Interrupted`] when it is set; the loop runs in chunks between those looks, so the
 /// inner loop is the same.
 #[inline(always)]
-fn closed_loop<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Recorder<N>>(
+fn closed_loop_body<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Recorder<N>>(
     zoh: &Zoh<N>,
     ctl: &mut Controller<L>,
     st: &SimSettings,
@@ -1543,6 +1614,65 @@ mod tests {
             x = next;
         }
         assert_eq!(x, run.x_end);
+    }
+
+    /// The AVX2 and the baseline builds of the loop give the same bits, for both laws, a
+    /// chattering run (where any rounding difference would grow), a diverging run and a
+    /// saturated actuator; with the recorded and the streamed paths.
+    #[test]
+    fn both_builds_of_the_loop_agree_bit_for_bit() {
+        let cases = [
+            format!(
+                "[simulation]\nduration = 0.5\n[control]\nlaw = \"switching-gain\"\n{PAPER_CHANGE}"
+            ),
+            "[simulation]\nduration = 0.5\n[control]\ngain = 1.0\n".to_string(),
+            format!("[simulation]\nduration = 2.0\n{PAPER_CHANGE}"),
+            "[simulation]\nduration = 0.4\n[actuator]\nvoltage_limit = 0.3\n".to_string(),
+        ];
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for text in &cases {
+            let s = scenario(text);
+            let d = design(&s).unwrap();
+            let plant = sim_plant(&s).unwrap();
+            let make = || {
+                Controller::new(
+                    &d.surface,
+                    &d.plant.ss.a,
+                    d.plant.theta_dot_index(),
+                    s.reference,
+                    build_law(&s, &d).unwrap(),
+                    s.actuator.voltage_limit,
+                )
+            };
+            let mut runs = Vec::new();
+            for baseline in [true, false] {
+                let before = force_baseline_loop(baseline);
+                let run = simulate(&plant, &mut make(), &sim_settings(&s, true)).unwrap();
+                let streamed = simulate_with_metrics(
+                    &plant,
+                    &mut make(),
+                    &sim_settings(&s, false),
+                    &metric_settings(&s),
+                    None,
+                    &mut MetricScratch::default(),
+                )
+                .unwrap();
+                force_baseline_loop(before);
+                runs.push((run, streamed));
+            }
+            let ((a, sa), (b, sb)) = (&runs[0], &runs[1]);
+            assert_eq!(a.samples, b.samples, "{text}");
+            for (x, y) in [
+                (&a.u, &b.u),
+                (&a.s, &b.s),
+                (&a.theta, &b.theta),
+                (&a.states, &b.states),
+            ] {
+                assert_eq!(bits(x), bits(y), "{text}");
+            }
+            assert_eq!(bits(&a.x_end), bits(&b.x_end), "{text}");
+            assert_eq!(sa, sb, "{text}");
+        }
     }
 
     #[test]
