@@ -1,5 +1,10 @@
 //! Output that is never half-written: files are written under a temporary name and renamed
 //! into place when complete, and a run's files are staged and committed together.
+//!
+//! An interrupted run keeps what it completed without touching earlier results: its complete
+//! files go to the subdirectory [`INTERRUPTED_DIR`] of the output directory, replacing only an
+//! earlier such subdirectory, as a whole ([`Staging::commit_as_subdir`]). A complete run
+//! supersedes it and removes it after its own commit ([`remove_interrupted`]).
 
 use std::fs;
 use std::io::Write;
@@ -7,6 +12,10 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::error::{Error, Result};
+
+/// The subdirectory of an output directory that receives what an interrupted run completed.
+/// The name is reserved: a complete run removes it, an interrupted one replaces it.
+pub const INTERRUPTED_DIR: &str = "interrupted";
 
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
@@ -119,9 +128,29 @@ impl Staging {
         Ok((path, f))
     }
 
+    /// The names of the files staged so far, in the order they were written.
+    pub fn files(&self) -> &[String] {
+        &self.files
+    }
+
     /// Moves every staged file into the target directory (each by an atomic rename, replacing
     /// an earlier file of the same name) and removes the staging directory.
+    ///
+    /// Renames cannot be undone as a group, so everything that can make one fail is checked
+    /// before the first: a directory where a file is to go would otherwise leave the earlier
+    /// results half replaced.
     pub fn commit(mut self) -> Result<Vec<PathBuf>> {
+        for name in &self.files {
+            let to = self.target.join(name);
+            if fs::symlink_metadata(&to).is_ok_and(|m| m.is_dir()) {
+                return Err(Error::Output {
+                    what: to.display().to_string(),
+                    detail: "a directory of that name is in the way; nothing was moved into \
+                             place, the earlier files are as they were"
+                        .into(),
+                });
+            }
+        }
         let mut out = Vec::with_capacity(self.files.len());
         for name in &self.files {
             let from = self.stage.join(name);
@@ -136,6 +165,63 @@ impl Staging {
         let _ = fs::remove_dir_all(&self.stage);
         Ok(out)
     }
+
+    /// Makes the staging directory itself the subdirectory `name` of the target, replacing an
+    /// earlier directory of that name as a whole (its old files do not mix with the new ones),
+    /// and returns the paths of the files. The files directly in the target are not touched.
+    ///
+    /// The swap is two renames, the old directory first moved aside under a hidden name; if
+    /// the second fails the old one is put back, so `name` holds either the old set or the new.
+    pub fn commit_as_subdir(mut self, name: &str) -> Result<Vec<PathBuf>> {
+        let dest = self.target.join(name);
+        let aside = self
+            .target
+            .join(format!(".staging-{}-old", std::process::id()));
+        let had_old = match fs::symlink_metadata(&dest) {
+            Ok(m) if m.is_dir() => true,
+            Ok(_) => {
+                return Err(Error::Output {
+                    what: dest.display().to_string(),
+                    detail: format!(
+                        "is not a directory; `{name}` is where an interrupted run keeps its \
+                         files: move it away"
+                    ),
+                })
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => false,
+            Err(e) => return Err(Error::io(&dest, e)),
+        };
+        if had_old {
+            if aside.exists() {
+                fs::remove_dir_all(&aside).map_err(|e| Error::io(&aside, e))?;
+            }
+            fs::rename(&dest, &aside).map_err(|e| Error::io(&dest, e))?;
+        }
+        if let Err(e) = fs::rename(&self.stage, &dest) {
+            if had_old {
+                let _ = fs::rename(&aside, &dest);
+            }
+            return Err(Error::io(&dest, e));
+        }
+        self.committed = true;
+        if had_old {
+            let _ = fs::remove_dir_all(&aside);
+        }
+        Ok(self.files.iter().map(|f| dest.join(f)).collect())
+    }
+}
+
+/// Removes `out/`[`INTERRUPTED_DIR`], left by an earlier interrupted run, once a complete run
+/// has committed its results into `out` (they supersede it). Returns whether there was one.
+pub fn remove_interrupted(out: &Path) -> Result<bool> {
+    let dir = out.join(INTERRUPTED_DIR);
+    match fs::symlink_metadata(&dir) {
+        Ok(m) if m.is_dir() => {
+            fs::remove_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+            Ok(true)
+        }
+        _ => Ok(false),
+    }
 }
 
 impl Drop for Staging {
@@ -143,6 +229,24 @@ impl Drop for Staging {
         if !self.committed {
             let _ = fs::remove_dir_all(&self.stage);
         }
+    }
+}
+
+/// [`remove_interrupted`] for a complete run that has just committed into `out`; returns the
+/// line (ending in a newline) to add to its report, empty if there was nothing to remove. A
+/// failure to remove it does not undo the complete run, so it is reported, not an error.
+pub fn supersede_interrupted(out: &Path) -> String {
+    let dir = out.join(INTERRUPTED_DIR);
+    match remove_interrupted(out) {
+        Ok(true) => format!(
+            "removed {}, left by an earlier interrupted run\n",
+            dir.display()
+        ),
+        Ok(false) => String::new(),
+        Err(e) => format!(
+            "warning: could not remove {} (superseded by this run): {e}\n",
+            dir.display()
+        ),
     }
 }
 
@@ -168,6 +272,77 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names.len(), 1, "{names:?}");
+    }
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_subdir_commit_replaces_only_the_earlier_subdir_and_all_of_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out");
+        let mut complete = Staging::new(&target).unwrap();
+        complete.write("report.html", b"complete").unwrap();
+        complete.commit().unwrap();
+        let mut first = Staging::new(&target).unwrap();
+        first.write("a.txt", b"first a").unwrap();
+        first.write("stale.txt", b"only in the first").unwrap();
+        first.commit_as_subdir(INTERRUPTED_DIR).unwrap();
+        let mut second = Staging::new(&target).unwrap();
+        second.write("a.txt", b"second a").unwrap();
+        let files = second.commit_as_subdir(INTERRUPTED_DIR).unwrap();
+        let sub = target.join(INTERRUPTED_DIR);
+        assert_eq!(files, vec![sub.join("a.txt")]);
+        assert_eq!(names(&sub), ["a.txt"]);
+        assert_eq!(fs::read(sub.join("a.txt")).unwrap(), b"second a");
+        assert_eq!(names(&target), [INTERRUPTED_DIR, "report.html"]);
+        assert_eq!(fs::read(target.join("report.html")).unwrap(), b"complete");
+
+        assert!(remove_interrupted(&target).unwrap());
+        assert!(!remove_interrupted(&target).unwrap());
+        assert_eq!(names(&target), ["report.html"]);
+    }
+
+    #[test]
+    fn a_file_named_like_the_subdir_is_refused_not_replaced() {
+        let dir = tempfile::tempdir().unwrap();
+        fs::write(dir.path().join(INTERRUPTED_DIR), b"the user's").unwrap();
+        let mut stage = Staging::new(dir.path()).unwrap();
+        stage.write("a.txt", b"a").unwrap();
+        let e = stage
+            .commit_as_subdir(INTERRUPTED_DIR)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not a directory"), "{e}");
+        assert_eq!(
+            fs::read(dir.path().join(INTERRUPTED_DIR)).unwrap(),
+            b"the user's"
+        );
+        assert_eq!(names(dir.path()), [INTERRUPTED_DIR]);
+    }
+
+    #[test]
+    fn a_directory_in_the_way_fails_the_commit_before_anything_is_replaced() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out");
+        let mut first = Staging::new(&target).unwrap();
+        first.write("a.txt", b"first").unwrap();
+        first.commit().unwrap();
+        fs::create_dir_all(target.join("b.txt/inside")).unwrap();
+        let mut second = Staging::new(&target).unwrap();
+        second.write("a.txt", b"second").unwrap();
+        second.write("b.txt", b"second").unwrap();
+        let e = second.commit().unwrap_err().to_string();
+        assert!(e.contains("b.txt") && e.contains("in the way"), "{e}");
+        // a.txt comes first: renamed one by one it would have been replaced already.
+        assert_eq!(fs::read(target.join("a.txt")).unwrap(), b"first");
+        assert_eq!(names(&target), ["a.txt", "b.txt"]);
     }
 
     #[test]
