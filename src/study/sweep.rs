@@ -84,9 +84,13 @@
 //! [`simulate_with_metrics`], equal bit for bit to `flexlink simulate` on the same scenario.
 //!
 //! **Ctrl-C** stops taking new samples; those running finish. The completed samples (always the
-//! first `m` of the shard, in its order) are written with their statistics, marked incomplete
-//! in `shard.json`, and the command ends with an "interrupted" error saying how many were done.
-//! `flexlink merge` refuses incomplete shards.
+//! first `m` of the shard, in its order) are written with their statistics and plots, marked
+//! incomplete in `shard.json`, to `OUT/interrupted/` (replacing an earlier one as a whole), and
+//! the command ends with an "interrupted" error saying how many were done and where they are.
+//! The files directly in `OUT`, such as the results of an earlier complete run, are not
+//! touched; a complete run removes a stale `OUT/interrupted/` once its own files are in place
+//! (so does `flexlink merge`). With no sample completed nothing is written. `flexlink merge`
+//! refuses incomplete shards.
 //!
 //! # Output
 //!
@@ -131,7 +135,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::design_surface;
 use crate::error::{Error, Result};
-use crate::output::atomic::{interrupted, Staging};
+use crate::output::atomic::{interrupted, supersede_interrupted, Staging, INTERRUPTED_DIR};
 use crate::physics::Plant;
 use crate::scenario::{LawKind, Scenario};
 use crate::sim::engine::{
@@ -2114,6 +2118,19 @@ pub fn write_outputs(
     records: &[SampleRecord],
     out: &Path,
 ) -> Result<(Vec<PathBuf>, SweepSummary)> {
+    let (stage, summary) = stage_outputs(meta, shard, planned, records, out)?;
+    Ok((stage.commit()?, summary))
+}
+
+/// Computes and stages the outputs of `records` in `out`, leaving the caller to choose where
+/// they are committed.
+fn stage_outputs(
+    meta: &SweepMeta,
+    shard: Shard,
+    planned: usize,
+    records: &[SampleRecord],
+    out: &Path,
+) -> Result<(Staging, SweepSummary)> {
     let complete = records.len() == planned;
     let summary = summarize(meta, shard, complete, records);
     let manifest = ShardManifest {
@@ -2155,7 +2172,7 @@ pub fn write_outputs(
         stage.write(&format!("{stem}.svg"), svg.as_bytes())?;
         stage.write(&format!("{stem}.png"), png)?;
     }
-    Ok((stage.commit()?, summary))
+    Ok((stage, summary))
 }
 
 fn percent(x: Option<f64>) -> String {
@@ -2238,7 +2255,8 @@ fn progress_bar(len: usize) -> ProgressBar {
 /// into `out`; returns the report to print.
 ///
 /// Errors: an invalid scenario or override, output failures, and [`Error::Interrupted`] after
-/// Ctrl-C (the completed samples are then written, marked incomplete).
+/// Ctrl-C: the completed samples are then written to `out/interrupted`, marked incomplete, and
+/// the files directly in `out` are left as they were (see the [module documentation](self)).
 pub fn run_cli(
     s: &Scenario,
     samples: Option<usize>,
@@ -2252,7 +2270,23 @@ pub fn run_cli(
     let bar = progress_bar(planned);
     let outcome = plan.run(shard, Some(&bar));
     bar.finish_and_clear();
-    let (files, summary) = write_outputs(plan.meta(), shard, planned, &outcome.records, out)?;
+    let ran = outcome.records.len();
+    if !outcome.complete && ran == 0 {
+        return Err(Error::Interrupted {
+            completed: format!(
+                "0 of the {planned} samples of shard {shard} had run; nothing was written ({} is as it was)",
+                out.display()
+            ),
+        });
+    }
+    let (stage, summary) = stage_outputs(plan.meta(), shard, planned, &outcome.records, out)?;
+    // The last poll: a Ctrl-C while the plots were drawn keeps `out` as it was too.
+    let stopped = !outcome.complete || interrupted();
+    let (files, note) = if stopped {
+        (stage.commit_as_subdir(INTERRUPTED_DIR)?, String::new())
+    } else {
+        (stage.commit()?, supersede_interrupted(out))
+    };
     let secs = outcome.elapsed.as_secs_f64();
     // Steps executed: a diverged run stops at its divergence time.
     let (h, duration) = (
@@ -2268,19 +2302,33 @@ pub fn run_cli(
     let mut text = report(&summary, &files);
     let _ = write!(
         text,
-        "\n{} samples in {:.2} s on {} threads: {:.3e} samples/s, {:.3e} closed-loop steps/s",
-        outcome.records.len(),
+        "\n{}{} samples in {:.2} s on {} threads: {:.3e} samples/s, {:.3e} closed-loop steps/s",
+        note,
+        ran,
         secs,
         rayon::current_num_threads(),
-        outcome.records.len() as f64 / secs.max(1e-9),
+        ran as f64 / secs.max(1e-9),
         steps / secs.max(1e-9)
     );
-    if !outcome.complete {
+    if stopped {
+        let dir = out.join(INTERRUPTED_DIR);
+        let what = if outcome.complete {
+            format!(
+                "all {planned} samples of shard {shard} had run, but the run was stopped while \
+                 its outputs were written; they were written, complete, to {}",
+                dir.display()
+            )
+        } else {
+            format!(
+                "{ran} of the {planned} samples of shard {shard} had run (its first {ran}); they \
+                 were written with their statistics to {}, where shard.json marks them \
+                 incomplete (merge refuses them): run the command again for the whole shard",
+                dir.display()
+            )
+        };
         return Err(Error::Interrupted {
             completed: format!(
-                "{} of the {} samples of shard {shard} ran; they were written to {} and shard.json marks them incomplete (merge refuses them): run the command again for the whole shard\n{text}",
-                outcome.records.len(),
-                planned,
+                "{what}; the files directly in {} were not changed\n{text}",
                 out.display()
             ),
         });
@@ -2291,6 +2339,16 @@ pub fn run_cli(
 fn read_manifest(dir: &Path) -> Result<ShardManifest> {
     let path = dir.join("shard.json");
     let text = std::fs::read_to_string(&path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound if dir.join(INTERRUPTED_DIR).join("shard.json").is_file() => {
+            Error::invalid(
+                "merge",
+                dir.display(),
+                format!(
+                    "has no shard.json, only {}: the sweep was interrupted; run it again",
+                    dir.join(INTERRUPTED_DIR).display()
+                ),
+            )
+        }
         std::io::ErrorKind::NotFound => Error::invalid(
             "merge",
             dir.display(),
@@ -2452,8 +2510,9 @@ pub fn merge_cli(dirs: &[PathBuf], out: &Path) -> Result<String> {
     let (meta, records) = merge(dirs)?;
     let total = meta.total_samples;
     let (files, summary) = write_outputs(&meta, Shard::ALL, total, &records, out)?;
+    let note = supersede_interrupted(out);
     Ok(format!(
-        "merged {} shards\n{}",
+        "merged {} shards\n{note}{}",
         dirs.len(),
         report(&summary, &files)
     ))
