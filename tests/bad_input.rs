@@ -143,3 +143,65 @@ fn a_failing_run_leaves_an_earlier_output_directory_as_it_was() {
     assert_eq!(failed.status.code(), Some(2));
     assert_eq!(snapshot(&out_dir), before);
 }
+
+#[test]
+fn a_run_failing_while_it_writes_leaves_the_earlier_outputs_as_they_were() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("results");
+    let sweep = |name: &str, grid: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(
+            &path,
+            format!(
+                "[simulation]\nduration = 0.05\n[sweep]\nsamples = 4\n\
+                 [sweep.parameters]\n\"plant.arm.payload_mass\" = {{ uniform = [0.0, 0.01] }}\n{grid}"
+            ),
+        )
+        .unwrap();
+        flexlink(&[
+            "sweep".as_ref(),
+            path.as_os_str(),
+            "-o".as_ref(),
+            out_dir.as_os_str(),
+        ])
+    };
+    let first = sweep("first.toml", "");
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    // A directory of the user's where the second sweep's last plot is to go: the run does all
+    // its work and fails when it moves its files into place. samples.csv, summary.json and
+    // shard.json come before grid.png; moved one by one, they would be replaced already.
+    std::fs::create_dir_all(out_dir.join("grid.png")).unwrap();
+    std::fs::write(out_dir.join("grid.png/mine.txt"), b"the user's").unwrap();
+    let snapshot = |d: &Path| {
+        let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| {
+                let p = e.unwrap().path();
+                let bytes = std::fs::read(&p).unwrap_or_else(|_| b"<dir>".to_vec());
+                (p.file_name().unwrap().to_string_lossy().into_owned(), bytes)
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    let before = snapshot(&out_dir);
+    let failed = sweep(
+        "second.toml",
+        "[sweep.grid]\n\"control.gain\" = [0.01, 0.1]\n",
+    );
+    let err = String::from_utf8_lossy(&failed.stderr);
+    assert_eq!(failed.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("grid.png") && err.contains("in the way"),
+        "{err}"
+    );
+    assert_eq!(snapshot(&out_dir), before);
+    assert_eq!(
+        std::fs::read(out_dir.join("grid.png/mine.txt")).unwrap(),
+        b"the user's"
+    );
+}

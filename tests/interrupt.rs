@@ -1,11 +1,45 @@
-//! Interrupted runs (issue 6): a SIGINT sent by the test stops the study cleanly, leaves earlier
-//! results as they were, and leaves no half-written or staging files behind.
+//! Interrupted runs (issue 6): a SIGINT sent by the test stops the paper study or a sweep
+//! cleanly. The files directly in the output directory (earlier results, the user's own) are
+//! left byte for byte as they were; what the run completed goes, as complete files, to
+//! `OUT/interrupted/`, and the message names it; no staging directory is left anywhere.
 
-use std::path::Path;
-use std::process::{Command, Stdio};
-use std::time::Duration;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
-fn entries(dir: &Path) -> Vec<(String, Vec<u8>)> {
+/// The tests time their signals from a complete run; run side by side on a small machine they
+/// would slow each other down by a factor that changes while they run.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn flexlink(args: &[&std::ffi::OsStr]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_flexlink"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// Runs flexlink and sends it SIGINT after `delay`.
+fn interrupted_after(args: &[&std::ffi::OsStr], delay: Duration) -> Output {
+    let child = Command::new(env!("CARGO_BIN_EXE_flexlink"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(delay);
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    child.wait_with_output().unwrap()
+}
+
+/// The files directly in `dir` with their bytes, except the `interrupted` subdirectory.
+fn top_level(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| {
@@ -17,56 +51,329 @@ fn entries(dir: &Path) -> Vec<(String, Vec<u8>)> {
             };
             (p.file_name().unwrap().to_string_lossy().into_owned(), bytes)
         })
+        .filter(|(n, _)| n != "interrupted")
         .collect();
     v.sort();
     v
 }
 
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// Every path under `dir` whose name starts with `.staging`, at any depth.
+fn staging_under(dir: &Path) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with(".staging")
+        {
+            found.push(p.clone());
+        }
+        if p.is_dir() {
+            found.extend(staging_under(&p));
+        }
+    }
+    found
+}
+
+/// Asserts that a written file is complete for its format, as far as its bytes can tell.
+fn assert_complete(path: &Path) {
+    let bytes = std::fs::read(path).unwrap();
+    let name = path.display();
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("png") => {
+            assert!(
+                bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
+                "{name}: no PNG magic"
+            );
+            // The IEND chunk: zero length, type, CRC.
+            assert!(
+                bytes.ends_with(b"\0\0\0\0IEND\xae\x42\x60\x82"),
+                "{name}: does not end with the IEND chunk"
+            );
+        }
+        Some("svg") => {
+            let text = String::from_utf8(bytes).unwrap();
+            assert!(text.trim_end().ends_with("</svg>"), "{name}: cut short");
+        }
+        Some("html") => {
+            let text = String::from_utf8(bytes).unwrap();
+            assert!(text.trim_end().ends_with("</html>"), "{name}: cut short");
+        }
+        Some("json") => {
+            serde_json::from_slice::<serde_json::Value>(&bytes)
+                .unwrap_or_else(|e| panic!("{name}: not complete JSON: {e}"));
+        }
+        Some("csv") => {
+            let text = String::from_utf8(bytes).unwrap();
+            assert!(text.ends_with('\n'), "{name}: the last row is cut");
+            let mut lines = text.lines();
+            let columns = lines.next().unwrap().split(',').count();
+            for (k, l) in lines.enumerate() {
+                assert_eq!(l.split(',').count(), columns, "{name}: row {k} is cut: {l}");
+            }
+        }
+        _ => panic!("{name}: a file the runs do not write"),
+    }
+}
+
+/// The file names listed in `wrote A, B, C to DIR`.
+fn listed(message: &str) -> Vec<String> {
+    let rest = message
+        .split_once("wrote ")
+        .unwrap_or_else(|| panic!("no `wrote` in: {message}"))
+        .1;
+    let list = rest.split_once(" to ").unwrap().0;
+    let mut v: Vec<String> = list.split(", ").map(str::to_string).collect();
+    v.sort();
+    v
+}
+
+/// The number before `what` in the message, e.g. 3 in "3 of 7 figures".
+fn number_before(message: &str, what: &str) -> usize {
+    let head = message
+        .split_once(what)
+        .unwrap_or_else(|| panic!("no `{what}` in: {message}"))
+        .0;
+    head.rsplit(|c: char| !c.is_ascii_digit())
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap_or_else(|e| panic!("no number before `{what}` in: {message}: {e}"))
+}
+
 #[test]
-fn sigint_during_the_study_keeps_earlier_results_and_writes_nothing_partial() {
-    let mut interrupted = 0;
-    // The study takes under a second; signals at several delays make sure at least one lands
-    // while it runs, whatever the machine's speed.
-    for delay_ms in [20u64, 60, 150, 400] {
-        let dir = tempfile::tempdir().unwrap();
-        let out = dir.path().join("out");
+fn sigint_during_the_study_keeps_earlier_results_and_writes_the_completed_figures_apart() {
+    let _serial = serial();
+    let dir = tempfile::tempdir().unwrap();
+
+    // A complete run, timed, into a directory left by an earlier interrupted run: it
+    // supersedes and removes `interrupted/`, and leaves the user's file alone.
+    let full = dir.path().join("full");
+    std::fs::create_dir_all(full.join("interrupted")).unwrap();
+    std::fs::write(full.join("interrupted/fig2.svg"), b"<svg>stale</svg>").unwrap();
+    std::fs::write(full.join("notes.txt"), b"the user's file").unwrap();
+    let start = Instant::now();
+    let complete = flexlink(&["paper".as_ref(), "-o".as_ref(), full.as_os_str()]);
+    let took = start.elapsed();
+    let stdout = String::from_utf8_lossy(&complete.stdout);
+    assert!(
+        complete.status.success(),
+        "{}",
+        String::from_utf8_lossy(&complete.stderr)
+    );
+    assert!(
+        stdout.contains("removed") && stdout.contains("interrupted"),
+        "{stdout}"
+    );
+    assert!(!full.join("interrupted").exists());
+    assert_eq!(
+        std::fs::read(full.join("notes.txt")).unwrap(),
+        b"the user's file"
+    );
+    assert_eq!(names(&full).len(), 2 * 7 + 3, "{:?}", names(&full));
+    for (n, _) in top_level(&full) {
+        if n != "notes.txt" {
+            assert_complete(&full.join(n));
+        }
+    }
+
+    // Signals spread over the length of a run land in every phase, whatever the machine's
+    // speed: while the scenarios run (nothing complete), while the figures are rendered, after.
+    let (mut interrupted, mut kept_figures) = (0, 0);
+    for fraction in [0.02, 0.1, 0.3, 0.5, 0.7, 0.85, 0.95] {
+        let out = dir.path().join(format!("out-{fraction}"));
         std::fs::create_dir_all(&out).unwrap();
         std::fs::write(out.join("report.html"), b"earlier report").unwrap();
         std::fs::write(out.join("notes.txt"), b"the user's file").unwrap();
-        let before = entries(&out);
-        let child = Command::new(env!("CARGO_BIN_EXE_flexlink"))
-            .args(["paper".as_ref(), "-o".as_ref(), out.as_os_str()])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_millis(delay_ms));
-        let _ = Command::new("kill")
-            .args(["-INT", &child.id().to_string()])
-            .status();
-        let result = child.wait_with_output().unwrap();
-        let after = entries(&out);
-        assert!(
-            !after.iter().any(|(n, _)| n.starts_with(".staging")),
-            "staging left behind: {after:?}"
+        let before = top_level(&out);
+        let result = interrupted_after(
+            &["paper".as_ref(), "-o".as_ref(), out.as_os_str()],
+            took.mul_f64(fraction),
         );
-        assert!(after
-            .iter()
-            .any(|(n, b)| n == "notes.txt" && b == b"the user's file"));
-        if result.status.success() {
-            // Finished before the signal: every file is complete.
-            let report = std::fs::read_to_string(out.join("report.html")).unwrap();
-            assert!(report.contains("</html>"));
-            let png = std::fs::read(out.join("fig2.png")).unwrap();
-            assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
-        } else {
-            interrupted += 1;
-            let err = String::from_utf8_lossy(&result.stderr);
-            assert!(err.contains("interrupted"), "{err}");
-            assert!(!err.contains("panicked"), "{err}");
-            // Earlier results are untouched and nothing new appeared.
-            assert_eq!(after, before, "delay {delay_ms} ms");
+        let err = String::from_utf8_lossy(&result.stderr);
+        let case = format!("signal at {fraction} of a run: {err}");
+        assert!(
+            staging_under(&out).is_empty(),
+            "{case}: {:?}",
+            staging_under(&out)
+        );
+        assert!(!err.contains("panicked"), "{case}");
+        assert_eq!(
+            std::fs::read(out.join("notes.txt")).unwrap(),
+            b"the user's file"
+        );
+        match result.status.code() {
+            // Finished before the signal: a complete run, every file complete.
+            Some(0) => {
+                assert!(!out.join("interrupted").exists(), "{case}");
+                for (n, _) in top_level(&out) {
+                    if n != "notes.txt" {
+                        assert_complete(&out.join(n));
+                    }
+                }
+            }
+            Some(2) => {
+                interrupted += 1;
+                assert!(err.contains("interrupted"), "{case}");
+                // Earlier results are untouched and nothing new appeared beside them.
+                assert_eq!(top_level(&out), before, "{case}");
+                let sub = out.join("interrupted");
+                if sub.exists() {
+                    kept_figures += 1;
+                    let written = names(&sub);
+                    assert_eq!(listed(&err), written, "{case}");
+                    for n in &written {
+                        assert_complete(&sub.join(n));
+                    }
+                    let figures = number_before(&err, " of 7 figures were rendered");
+                    let images = written
+                        .iter()
+                        .filter(|n| n.ends_with(".svg") || n.ends_with(".png"))
+                        .count();
+                    assert_eq!(images, 2 * figures, "{case}");
+                    assert!(written.contains(&"summary.json".to_string()), "{case}");
+                    if written.contains(&"report.html".to_string()) {
+                        // Stopped between the last file and the commit: all were complete.
+                        assert_eq!(figures, 7, "{case}");
+                    } else {
+                        assert!(err.contains("not produced: "), "{case}");
+                    }
+                } else {
+                    assert!(err.contains("nothing was written"), "{case}");
+                    assert!(err.contains("scenarios had run"), "{case}");
+                }
+            }
+            // Killed before the handler was installed: nothing was started.
+            None => assert_eq!(top_level(&out), before, "{case}"),
+            Some(code) => panic!("{case}: exit status {code}"),
         }
     }
     assert!(interrupted >= 1, "no signal arrived while the study ran");
+    assert!(
+        kept_figures >= 1,
+        "no signal arrived while the figures were rendered (the longest phase)"
+    );
+}
+
+/// 8000 samples of 0.2 s on their own plants: about a second on two cores.
+const SWEEP: &str = "[simulation]\nduration = 0.2\n\
+    [sweep]\nsamples = 8000\nseed = 3\n\
+    [sweep.parameters]\n\
+    \"plant.arm.payload_mass\" = { uniform = [0.0, 0.01] }\n\
+    \"control.gain\" = { log_uniform = [1e-3, 0.1] }\n";
+
+#[test]
+fn sigint_during_a_sweep_keeps_the_earlier_sweep_and_writes_the_completed_samples_apart() {
+    let _serial = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("sweep.toml");
+    std::fs::write(&scenario, SWEEP).unwrap();
+    let out = dir.path().join("out");
+    let full_args: [&std::ffi::OsStr; 4] = [
+        "sweep".as_ref(),
+        scenario.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ];
+    let start = Instant::now();
+    let complete = flexlink(&full_args);
+    let took = start.elapsed();
+    assert!(
+        complete.status.success(),
+        "{}",
+        String::from_utf8_lossy(&complete.stderr)
+    );
+    std::fs::write(out.join("notes.txt"), b"the user's file").unwrap();
+    // A stale file of an earlier interrupted run, which must not mix with the new one.
+    std::fs::create_dir_all(out.join("interrupted")).unwrap();
+    std::fs::write(out.join("interrupted/grid.svg"), b"<svg>stale</svg>").unwrap();
+    let before = top_level(&out);
+    assert!(before.iter().any(|(n, _)| n == "samples.csv"), "{before:?}");
+
+    let mut checked = false;
+    for fraction in [0.5, 0.3, 0.7, 0.15, 0.9] {
+        let result = interrupted_after(&full_args, took.mul_f64(fraction));
+        let err = String::from_utf8_lossy(&result.stderr);
+        let case = format!("signal at {fraction} of a run: {err}");
+        assert!(
+            staging_under(&out).is_empty(),
+            "{case}: {:?}",
+            staging_under(&out)
+        );
+        assert!(!err.contains("panicked"), "{case}");
+        // Complete reruns are bit-identical, so this holds whether the signal arrived or not.
+        assert_eq!(top_level(&out), before, "{case}");
+        if result.status.code() != Some(2) {
+            continue;
+        }
+        assert!(err.contains("interrupted"), "{case}");
+        if err.contains("all 8000 samples") {
+            // Stopped while the plots were drawn: the whole set, complete, but kept apart.
+            let shard = std::fs::read_to_string(out.join("interrupted/shard.json")).unwrap();
+            assert!(shard.contains("\"complete\": true"), "{case}");
+            continue;
+        }
+        let ran = number_before(&err, " of the 8000 samples");
+        if ran == 0 {
+            assert!(err.contains("nothing was written"), "{case}");
+            continue;
+        }
+        let sub = out.join("interrupted");
+        let written = names(&sub);
+        assert!(
+            !written.contains(&"grid.svg".to_string()),
+            "{case}: {written:?}"
+        );
+        for f in [
+            "samples.csv",
+            "summary.json",
+            "shard.json",
+            "histograms.png",
+        ] {
+            assert!(written.contains(&f.to_string()), "{case}: {written:?}");
+        }
+        for n in &written {
+            assert_complete(&sub.join(n));
+        }
+        let csv = std::fs::read_to_string(sub.join("samples.csv")).unwrap();
+        let indices: Vec<usize> = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').next().unwrap().parse().unwrap())
+            .collect();
+        assert_eq!(indices, (0..ran).collect::<Vec<_>>(), "{case}");
+        let shard: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(sub.join("shard.json")).unwrap()).unwrap();
+        assert_eq!(shard["complete"], false, "{case}");
+        assert_eq!(shard["completed"], ran, "{case}");
+        assert_eq!(shard["planned"], 8000, "{case}");
+
+        let merged = dir.path().join("merged");
+        let refused = flexlink(&[
+            "merge".as_ref(),
+            sub.as_os_str(),
+            "-o".as_ref(),
+            merged.as_os_str(),
+        ]);
+        let e = String::from_utf8_lossy(&refused.stderr);
+        assert_eq!(refused.status.code(), Some(2), "{e}");
+        assert!(
+            e.contains("interrupted") && e.contains(&format!("{ran} of 8000")),
+            "{e}"
+        );
+        assert!(!merged.exists());
+        checked = true;
+        break;
+    }
+    assert!(checked, "no signal arrived while the samples ran");
 }

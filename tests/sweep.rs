@@ -206,6 +206,15 @@ fn three_shards_merged_equal_a_single_run() {
     assert!(e.contains("interrupted"), "{e}");
     let e = merge(&[dir.path().to_path_buf()]).unwrap_err().to_string();
     assert!(e.contains("shard.json"), "{e}");
+    // A directory where only an interrupted run wrote (into its `interrupted/`) says so.
+    let only = dir.path().join("only-interrupted");
+    std::fs::create_dir_all(only.join("interrupted")).unwrap();
+    std::fs::copy(cut.join("shard.json"), only.join("interrupted/shard.json")).unwrap();
+    let e = merge(&[only]).unwrap_err().to_string();
+    assert!(
+        e.contains("no shard.json") && e.contains("was interrupted"),
+        "{e}"
+    );
     // A hand-edited row is caught.
     std::fs::write(cut.join("shard.json"), &manifest).unwrap();
     let csv = String::from_utf8(read(&shards[2].join("samples.csv"))).unwrap();
