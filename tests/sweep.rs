@@ -5,9 +5,10 @@
 use std::path::{Path, PathBuf};
 
 use flexlink::scenario::Scenario;
+use flexlink::sim::Metrics;
 use flexlink::study::run::run_scenario;
 use flexlink::study::sweep::{
-    merge, merge_cli, run_cli, write_samples, Plan, SampleRecord, Shard, SweepSpec, METRIC_NAMES,
+    merge, merge_cli, run_cli, write_samples, Plan, SampleRecord, Shard, SweepSpec,
 };
 
 const PAPER_CHANGE: &str = "coefficient_change = [-0.40, 0.32, -0.20, 0.09, 0.40, 0.40]";
@@ -40,7 +41,8 @@ fn csv_bytes(plan: &Plan, records: &[SampleRecord]) -> Vec<u8> {
 fn bits(r: &SampleRecord) -> Vec<u64> {
     let mut v: Vec<u64> = r.values.iter().map(|x| x.to_bits()).collect();
     v.extend(
-        flexlink::study::sweep::metric_values(&r.metrics)
+        r.metrics
+            .values()
             .iter()
             .map(|m| m.map_or(u64::MAX, f64::to_bits)),
     );
@@ -295,7 +297,7 @@ fn the_statistics_of_a_tiny_sweep_check_by_hand() {
     assert!(ci[0].as_f64().unwrap() < p && p < ci[1].as_f64().unwrap());
 
     // Every metric's statistics over the stable runs, from the CSV values.
-    for name in METRIC_NAMES {
+    for name in Metrics::NAMES {
         let mut v: Vec<f64> = stable
             .iter()
             .filter_map(|r| r[col(name)].parse().ok())

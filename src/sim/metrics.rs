@@ -271,6 +271,55 @@ impl Metrics {
     }
 }
 
+/// Lists the fields of [`Metrics`] once, in declaration order, for the column-wise views
+/// (sweep CSV columns and statistics). The destructuring and the struct literal have no `..`,
+/// so a field added to [`Metrics`] and not here breaks the build.
+macro_rules! metric_fields {
+    ($($field:ident),* $(,)?) => {
+        impl Metrics {
+            /// Number of metrics.
+            pub const COUNT: usize = [$(stringify!($field)),*].len();
+
+            /// The field names in declaration order (the names in JSON and the columns of a
+            /// sweep's `samples.csv`).
+            pub const NAMES: [&'static str; Self::COUNT] = [$(stringify!($field)),*];
+
+            /// The values in [`Metrics::NAMES`] order.
+            pub fn values(&self) -> [Option<f64>; Self::COUNT] {
+                let Metrics { $($field),* } = *self;
+                [$($field),*]
+            }
+
+            /// The metrics from values in [`Metrics::NAMES`] order (the inverse of
+            /// [`Metrics::values`]).
+            pub fn from_values(values: [Option<f64>; Self::COUNT]) -> Self {
+                let [$($field),*] = values;
+                Metrics { $($field),* }
+            }
+        }
+    };
+}
+
+metric_fields!(
+    final_error,
+    max_abs_error,
+    iae,
+    ise,
+    rise_time,
+    settling_time,
+    overshoot,
+    max_abs_deflection,
+    rms_deflection,
+    residual_rms_deflection,
+    max_abs_u,
+    rms_u,
+    control_energy,
+    total_variation_rate,
+    sign_change_rate,
+    high_frequency_power_fraction,
+    sliding_fraction,
+);
+
 /// Computes all [`Metrics`] of one run.
 ///
 /// Errors: [`Error::InvalidParameter`] for a step that is not finite and > 0 or an invalid
@@ -588,6 +637,30 @@ mod tests {
     use approx::{assert_abs_diff_eq, assert_relative_eq};
     use proptest::prelude::*;
     use std::f64::consts::PI;
+
+    #[test]
+    fn values_follow_the_names_and_round_trip() {
+        // Distinct values, one undefined, so that a swapped pair or a lost None shows.
+        let values: [Option<f64>; Metrics::COUNT] =
+            std::array::from_fn(|k| (k != 5).then_some(k as f64 + 0.5));
+        let m = Metrics::from_values(values);
+        assert_eq!(m.values(), values);
+        assert_eq!(Metrics::from_values(m.values()), m);
+        // serde writes the fields in declaration order under their own names: NAMES and
+        // values() must agree with it, entry by entry.
+        let json = serde_json::to_value(&m).unwrap();
+        let object = json.as_object().unwrap();
+        assert_eq!(object.len(), Metrics::COUNT);
+        for (k, name) in Metrics::NAMES.iter().enumerate() {
+            assert_eq!(object[*name].as_f64(), values[k], "{name}");
+        }
+        let text = serde_json::to_string(&m).unwrap();
+        let at: Vec<usize> = Metrics::NAMES
+            .iter()
+            .map(|n| text.find(&format!("\"{n}\":")).unwrap())
+            .collect();
+        assert!(at.windows(2).all(|w| w[0] < w[1]), "{text}");
+    }
 
     /// Owned signals of a test run.
     #[derive(Clone)]

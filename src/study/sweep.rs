@@ -159,94 +159,6 @@ pub const MAX_REDRAWS: usize = 1000;
 /// Format tag of `shard.json`.
 pub const SHARD_FORMAT: &str = "flexlink-sweep-shard/1";
 
-/// The metrics in [`Metrics`] declaration order: the last columns of `samples.csv`.
-pub const METRIC_NAMES: [&str; 17] = [
-    "final_error",
-    "max_abs_error",
-    "iae",
-    "ise",
-    "rise_time",
-    "settling_time",
-    "overshoot",
-    "max_abs_deflection",
-    "rms_deflection",
-    "residual_rms_deflection",
-    "max_abs_u",
-    "rms_u",
-    "control_energy",
-    "total_variation_rate",
-    "sign_change_rate",
-    "high_frequency_power_fraction",
-    "sliding_fraction",
-];
-
-/// The metric values in [`METRIC_NAMES`] order (the exhaustive pattern breaks the build if a
-/// metric is added without being listed).
-pub fn metric_values(m: &Metrics) -> [Option<f64>; 17] {
-    let Metrics {
-        final_error,
-        max_abs_error,
-        iae,
-        ise,
-        rise_time,
-        settling_time,
-        overshoot,
-        max_abs_deflection,
-        rms_deflection,
-        residual_rms_deflection,
-        max_abs_u,
-        rms_u,
-        control_energy,
-        total_variation_rate,
-        sign_change_rate,
-        high_frequency_power_fraction,
-        sliding_fraction,
-    } = *m;
-    [
-        final_error,
-        max_abs_error,
-        iae,
-        ise,
-        rise_time,
-        settling_time,
-        overshoot,
-        max_abs_deflection,
-        rms_deflection,
-        residual_rms_deflection,
-        max_abs_u,
-        rms_u,
-        control_energy,
-        total_variation_rate,
-        sign_change_rate,
-        high_frequency_power_fraction,
-        sliding_fraction,
-    ]
-}
-
-fn metrics_from_values(v: [Option<f64>; 17]) -> Metrics {
-    let [final_error, max_abs_error, iae, ise, rise_time, settling_time, overshoot, max_abs_deflection, rms_deflection, residual_rms_deflection, max_abs_u, rms_u, control_energy, total_variation_rate, sign_change_rate, high_frequency_power_fraction, sliding_fraction] =
-        v;
-    Metrics {
-        final_error,
-        max_abs_error,
-        iae,
-        ise,
-        rise_time,
-        settling_time,
-        overshoot,
-        max_abs_deflection,
-        rms_deflection,
-        residual_rms_deflection,
-        max_abs_u,
-        rms_u,
-        control_energy,
-        total_variation_rate,
-        sign_change_rate,
-        high_frequency_power_fraction,
-        sliding_fraction,
-    }
-}
-
 // ---------------------------------------------------------------------------------------------
 // The [sweep] section
 // ---------------------------------------------------------------------------------------------
@@ -1398,7 +1310,7 @@ impl Plan {
                 .iter()
                 .map(|s| s.to_string()),
         );
-        columns.extend(METRIC_NAMES.iter().map(|s| s.to_string()));
+        columns.extend(Metrics::NAMES.iter().map(|s| s.to_string()));
         if let Some(dup) = columns
             .iter()
             .enumerate()
@@ -1720,7 +1632,7 @@ fn row(meta: &SweepMeta, r: &SampleRecord) -> Vec<String> {
     cells.push(r.diverged.map(|d| d.to_string()).unwrap_or_default());
     cells.push(fmt_cell(r.diverged_at));
     cells.push(r.error.clone().unwrap_or_default());
-    cells.extend(metric_values(&r.metrics).iter().map(|&m| fmt_cell(m)));
+    cells.extend(r.metrics.values().iter().map(|&m| fmt_cell(m)));
     cells
 }
 
@@ -1770,7 +1682,7 @@ pub fn read_samples(path: &Path, meta: &SweepMeta) -> Result<Vec<SampleRecord>> 
         ));
     }
     let n_drawn = meta.drawn_columns.len();
-    let first_metric = meta.columns.len() - METRIC_NAMES.len();
+    let first_metric = meta.columns.len() - Metrics::NAMES.len();
     let number = |s: &str, line: usize| -> Result<Option<f64>> {
         if s.is_empty() {
             return Ok(None);
@@ -1808,7 +1720,7 @@ pub fn read_samples(path: &Path, meta: &SweepMeta) -> Result<Vec<SampleRecord>> 
                 ))
             }
         };
-        let mut metrics = [None; 17];
+        let mut metrics = [None; Metrics::COUNT];
         for (k, m) in metrics.iter_mut().enumerate() {
             *m = number(cells[first_metric + k], line)?;
         }
@@ -1821,7 +1733,7 @@ pub fn read_samples(path: &Path, meta: &SweepMeta) -> Result<Vec<SampleRecord>> 
             diverged,
             diverged_at: number(cells[at + 2], line)?,
             error: Some(cells[at + 3].to_string()).filter(|e| !e.is_empty()),
-            metrics: metrics_from_values(metrics),
+            metrics: Metrics::from_values(metrics),
         };
         if row(meta, &r) != cells {
             return Err(bad(
@@ -1957,10 +1869,10 @@ impl GroupSummary {
         let stable: Vec<&&&SampleRecord> =
             runs.iter().filter(|r| r.diverged == Some(false)).collect();
         let mut metrics = BTreeMap::new();
-        for (k, name) in METRIC_NAMES.iter().enumerate() {
+        for (k, name) in Metrics::NAMES.iter().enumerate() {
             let values: Vec<f64> = stable
                 .iter()
-                .filter_map(|r| metric_values(&r.metrics)[k])
+                .filter_map(|r| r.metrics.values()[k])
                 .collect();
             metrics.insert(name.to_string(), Stats::of(&values));
         }
@@ -2534,7 +2446,7 @@ mod plots {
     ];
 
     fn metric_index(name: &str) -> usize {
-        METRIC_NAMES
+        Metrics::NAMES
             .iter()
             .position(|m| *m == name)
             .expect("a listed metric")
@@ -2583,7 +2495,7 @@ mod plots {
             let all: Vec<f64> = records
                 .iter()
                 .filter(|r| r.diverged == Some(false))
-                .filter_map(|r| metric_values(&r.metrics)[k])
+                .filter_map(|r| r.metrics.values()[k])
                 .collect();
             let (lo, hi) = all
                 .iter()
@@ -2591,7 +2503,7 @@ mod plots {
             let log = lo > 0.0 && hi / lo > 100.0;
             for law in &laws {
                 let values: Vec<f64> = stable(records, law)
-                    .filter_map(|r| metric_values(&r.metrics)[k])
+                    .filter_map(|r| r.metrics.values()[k])
                     .map(|v| if log { v.log10() } else { v })
                     .collect();
                 let x_label = if log {
@@ -2648,7 +2560,7 @@ mod plots {
             .map(|(c, law)| {
                 let (x, y): (Vec<f64>, Vec<f64>) = stable(records, law)
                     .filter_map(|r| {
-                        let m = metric_values(&r.metrics);
+                        let m = r.metrics.values();
                         Some((m[iae].filter(|v| *v > 0.0)?.log10(), m[tv]?))
                     })
                     .unzip();
