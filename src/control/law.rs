@@ -177,23 +177,34 @@ impl SwitchingGainLaw {
     fn equivalent_gain_sized<const N: usize>(&self, x: &[f64; N]) -> Option<f64> {
         let (columns, _) = self.p_inv.as_chunks::<N>();
         let columns: &[[f64; N]; N] = columns.try_into().ok()?;
+        let delta: &[f64; N] = self.delta.as_slice().try_into().ok()?;
         let mut canonical = columns[0].map(|p| p * x[0]);
         for (column, &xj) in columns.iter().zip(x).skip(1) {
             for (c, &p) in canonical.iter_mut().zip(column) {
                 *c += p * xj;
             }
         }
-        Some(self.gain + weighted_abs_sum(&self.delta, &canonical))
+        Some(self.gain + weighted_abs_sum(delta, &canonical))
     }
 }
 
 /// The largest state the fixed buffers of the laws hold (the simulator's limit).
 pub const MAX_STATES: usize = 24;
 
-/// `sum_i w_i |v_i|`, left to right from -0.0 (as `Iterator::sum`).
+/// `sum_i w_i |v_i|` as [`dot`](crate::sim::controller::dot) sums: the even and the odd terms
+/// apart, each left to right from -0.0, then added (two chains of additions: the gain lies on
+/// the closed loop's critical path, from the state to u).
 #[inline(always)]
 fn weighted_abs_sum(w: &[f64], v: &[f64]) -> f64 {
-    w.iter().zip(v).map(|(w, v)| w * v.abs()).sum()
+    let (mut even, mut odd) = (-0.0, -0.0);
+    for (k, (w, v)) in w.iter().zip(v).enumerate() {
+        if k % 2 == 0 {
+            even += w * v.abs();
+        } else {
+            odd += w * v.abs();
+        }
+    }
+    even + odd
 }
 
 impl ControlLaw for SwitchingGainLaw {

@@ -426,15 +426,18 @@ impl<const N: usize> Zoh<N> {
 
 /// The divergence test of the module documentation.
 ///
-/// Evaluated without short-circuits (`|` rather than `||`): the tests become a few vector
-/// comparisons and one branch, which is almost never taken.
+/// Finiteness is tested on one probe, `0 u + sum 0 x_i`, which is NaN exactly when u or some
+/// `x_i` is not finite (`0 inf` and `0 NaN` are NaN, NaN propagates, and a sum of zeros is
+/// zero): a few arithmetic operations instead of a comparison and a branch per state.
 #[inline(always)]
 fn diverges<const N: usize>(x: &[f64; N], c: &ControlOutput, st: &SimSettings) -> bool {
-    let mut not_finite = !c.u.is_finite();
+    let mut probe = 0.0 * c.u;
     for v in x {
-        not_finite |= !v.is_finite();
+        probe += 0.0 * v;
     }
-    not_finite | ((x[0] - c.theta_ref).abs() > st.max_tracking_error) | (c.u.abs() > st.max_voltage)
+    probe.is_nan()
+        || (x[0] - c.theta_ref).abs() > st.max_tracking_error
+        || c.u.abs() > st.max_voltage
 }
 
 fn initial_integral<L: ControlLaw, const N: usize>(
@@ -1673,6 +1676,40 @@ mod tests {
             assert_eq!(bits(&a.x_end), bits(&b.x_end), "{text}");
             assert_eq!(sa, sb, "{text}");
         }
+    }
+
+    #[test]
+    fn the_divergence_test_sees_every_non_finite_value_and_both_bounds() {
+        let st = SimSettings {
+            step: 1e-4,
+            duration: 1.0,
+            record_every: 1,
+            initial_integral: InitialIntegral::OnSurface,
+            max_tracking_error: 1.0,
+            max_voltage: 10.0,
+            keep_signals: false,
+            interruptible: false,
+        };
+        let c = |u: f64, theta_ref: f64| ControlOutput {
+            u,
+            theta_ref,
+            ..ControlOutput::default()
+        };
+        let x = [0.1, -2e300, 3.0, 0.0];
+        assert!(
+            !diverges(&x, &c(1.0, 0.0), &st),
+            "large but finite states are no divergence"
+        );
+        for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            for i in 0..4 {
+                let mut y = x;
+                y[i] = bad;
+                assert!(diverges(&y, &c(1.0, 0.0), &st), "x[{i}] = {bad}");
+            }
+            assert!(diverges(&x, &c(bad, 0.0), &st), "u = {bad}");
+        }
+        assert!(diverges(&x, &c(10.5, 0.0), &st) && diverges(&x, &c(-10.5, 0.0), &st));
+        assert!(diverges(&x, &c(1.0, 1.2), &st) && !diverges(&x, &c(1.0, 1.05), &st));
     }
 
     #[test]

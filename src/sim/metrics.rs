@@ -245,29 +245,8 @@ pub struct Metrics {
 
 impl Metrics {
     /// Replaces any non-finite value by `None` (a last guard; the computations avoid them).
-    pub(crate) fn sanitized(mut self) -> Self {
-        for field in [
-            &mut self.final_error,
-            &mut self.max_abs_error,
-            &mut self.iae,
-            &mut self.ise,
-            &mut self.rise_time,
-            &mut self.settling_time,
-            &mut self.overshoot,
-            &mut self.max_abs_deflection,
-            &mut self.rms_deflection,
-            &mut self.residual_rms_deflection,
-            &mut self.max_abs_u,
-            &mut self.rms_u,
-            &mut self.control_energy,
-            &mut self.total_variation_rate,
-            &mut self.sign_change_rate,
-            &mut self.high_frequency_power_fraction,
-            &mut self.sliding_fraction,
-        ] {
-            *field = field.filter(|x| x.is_finite());
-        }
-        self
+    pub(crate) fn sanitized(self) -> Self {
+        Self::from_values(self.values().map(|v| v.filter(|x| x.is_finite())))
     }
 }
 
