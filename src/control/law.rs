@@ -106,8 +106,9 @@ impl ControlLaw for SignLaw {
 /// `G(x) = M + sum_i delta_(i-1) |X_i|` ([`equivalent_gain`](Self::equivalent_gain)): `G`
 /// depends on the state only, so a processor computes it while s is still being formed, and
 /// the switching term costs one multiplication after `sign(s)`. Each `X_i` is summed left to
-/// right, `((p_i0 x_0 + p_i1 x_1) + ...)`, and the sum over i left to right after it, then added
-/// to M; the fixed-size path gives the same bits.
+/// right, `((p_i0 x_0 + p_i1 x_1) + ...)`; the sum over i is formed as `dot` forms its sums
+/// (even and odd terms apart, then added), then added to M. The fixed-size path gives the same
+/// bits.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SwitchingGainLaw {
     /// Discontinuity gain M = eta, V.

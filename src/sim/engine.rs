@@ -571,10 +571,11 @@ fn closed_loop_body<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Rec
         }
         if interruptible && k < samples && interrupted() {
             return Err(Error::Interrupted {
+                // Times to 6 significant digits: k h carries rounding noise in its last digits.
                 completed: format!(
                     "the simulation stopped at t = {} s of {} s ({k} of {samples} steps)",
-                    k as f64 * h,
-                    samples as f64 * h
+                    significant(k as f64 * h),
+                    significant(samples as f64 * h)
                 ),
             });
         }
@@ -585,6 +586,13 @@ fn closed_loop_body<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Rec
         z,
         x,
     })
+}
+
+/// `v` rounded to 6 significant digits, for messages.
+fn significant(v: f64) -> String {
+    format!("{v:.6e}")
+        .parse::<f64>()
+        .map_or_else(|_| v.to_string(), |r| r.to_string())
 }
 
 /// Deflection `sum phi_i(L) q_i`, summed left to right from 0.
