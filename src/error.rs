@@ -118,7 +118,7 @@ pub enum Error {
     },
 }
 
-/// Shorthand for results with [`Error`].
+/// Shorthand for results with [`Error`](enum@Error).
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {

@@ -17,6 +17,7 @@
 
 pub mod control;
 pub mod error;
+pub mod interrupt;
 pub mod linalg;
 pub mod output;
 pub mod physics;

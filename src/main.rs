@@ -83,7 +83,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let _ = ctrlc::set_handler(flexlink::output::atomic::request_interrupt);
+    let _ = ctrlc::set_handler(flexlink::interrupt::request_interrupt);
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

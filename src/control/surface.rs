@@ -69,7 +69,8 @@ pub struct SlidingSurface {
 
 /// Designs the surface for the design model (A0, b) and the desired poles.
 ///
-/// The physical route: place the poles of (A0, b) with [`place`], then solve
+/// The physical route: place the poles of (A0, b) with
+/// [`place()`](crate::linalg::place()), then solve
 /// `[sigma_x, lambda] [[A0, b], [e_1^T, 0]] = [F^T, 1]`. The canonical route of eqs. 28-31 is
 /// computed beside it when cond(P) <= [`CANONICAL_CONDITION_LIMIT`], and the two are compared.
 ///

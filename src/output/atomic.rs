@@ -9,7 +9,6 @@
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::error::{Error, Result};
 
@@ -17,17 +16,7 @@ use crate::error::{Error, Result};
 /// The name is reserved: a complete run removes it, an interrupted one replaces it.
 pub const INTERRUPTED_DIR: &str = "interrupted";
 
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
-
-/// Marks the process as interrupted (called from the Ctrl-C handler).
-pub fn request_interrupt() {
-    INTERRUPTED.store(true, Ordering::SeqCst);
-}
-
-/// Whether an interrupt has been requested; long loops poll this between units of work.
-pub fn interrupted() -> bool {
-    INTERRUPTED.load(Ordering::SeqCst)
-}
+pub use crate::interrupt::{interrupted, request_interrupt};
 
 /// Checks that `dir` can be used as an output directory before any work starts: it is not a
 /// file, and it (or its nearest existing ancestor) is a writable directory.

@@ -48,8 +48,8 @@ use super::metrics::{
 };
 use crate::control::{ControlLaw, RefPoint, ReferenceSpec};
 use crate::error::{Error, Result};
+use crate::interrupt::interrupted;
 use crate::linalg::Discrete;
-use crate::output::atomic::interrupted;
 
 /// How the integral state z starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
