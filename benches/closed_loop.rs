@@ -24,8 +24,8 @@ use flexlink::sim::engine::{
     sample_count, simulate_with_metrics, simulate_with_reference, MetricScratch, ReferenceTable,
     Stepper,
 };
-use flexlink::sim::{simulate, Controller, InitialIntegral};
-use flexlink::study::run::{build_law, design, metric_settings, sim_plant, sim_settings};
+use flexlink::sim::{simulate, InitialIntegral};
+use flexlink::study::run::{build_controller, design, metric_settings, sim_plant, sim_settings};
 use flexlink::study::sweep::{Plan, Shard};
 
 /// Steps per timed iteration of the `step` benchmarks.
@@ -39,14 +39,7 @@ fn step(c: &mut Criterion) {
     let s = scenario("");
     let d = design(&s).unwrap();
     let plant = sim_plant(&s).unwrap();
-    let mut ctl = Controller::new(
-        &d.surface,
-        &d.plant.ss.a,
-        d.plant.theta_dot_index(),
-        s.reference,
-        build_law(&s, &d).unwrap(),
-        None,
-    );
+    let mut ctl = build_controller(&s, &d).unwrap();
     let mut stepper = Stepper::<6, _>::new(&plant, &mut ctl, InitialIntegral::OnSurface).unwrap();
     // Steps are timed in batches of 1000 with one `black_box` per batch, so that the loop state
     // stays in registers as in a run (a `black_box` per step forces it through memory).
@@ -64,14 +57,7 @@ fn step(c: &mut Criterion) {
     // The same step with the reference read from a table, as sweeps do (no `exp` per step).
     let table = ReferenceTable::new(s.reference, s.simulation.step, 1 << 16);
     let points = table.points();
-    let mut ctl = Controller::new(
-        &d.surface,
-        &d.plant.ss.a,
-        d.plant.theta_dot_index(),
-        s.reference,
-        build_law(&s, &d).unwrap(),
-        None,
-    );
+    let mut ctl = build_controller(&s, &d).unwrap();
     let mut stepper = Stepper::<6, _>::new(&plant, &mut ctl, InitialIntegral::OnSurface).unwrap();
     g.bench_function("law1_2modes_table", |b| {
         b.iter(|| {
@@ -96,16 +82,7 @@ fn simulate_1e6(c: &mut Criterion) {
         ));
         let d = design(&s).unwrap();
         let plant = sim_plant(&s).unwrap();
-        let make = || {
-            Controller::new(
-                &d.surface,
-                &d.plant.ss.a,
-                d.plant.theta_dot_index(),
-                s.reference,
-                build_law(&s, &d).unwrap(),
-                None,
-            )
-        };
+        let make = || build_controller(&s, &d).unwrap();
         let settings = sim_settings(&s, false);
         g.bench_with_input(BenchmarkId::new("simulate", law), &(), |b, _| {
             b.iter(|| {

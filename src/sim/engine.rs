@@ -1426,7 +1426,9 @@ mod tests {
     use super::*;
     use crate::scenario::Scenario;
     use crate::sim::metrics::{compute, Signals};
-    use crate::study::run::{build_law, design, metric_settings, sim_plant, sim_settings};
+    use crate::study::run::{
+        build_controller, build_law, design, metric_settings, sim_plant, sim_settings,
+    };
 
     fn scenario(text: &str) -> Scenario {
         Scenario::from_toml(text, "<test>").unwrap()
@@ -1435,16 +1437,7 @@ mod tests {
     fn streamed_and_recorded(s: &Scenario, table: bool) -> (StreamedRun, Run, Metrics) {
         let d = design(s).unwrap();
         let plant = sim_plant(s).unwrap();
-        let make = || {
-            Controller::new(
-                &d.surface,
-                &d.plant.ss.a,
-                d.plant.theta_dot_index(),
-                s.reference,
-                build_law(s, &d).unwrap(),
-                s.actuator.voltage_limit,
-            )
-        };
+        let make = || build_controller(s, &d).unwrap();
         let run = simulate(&plant, &mut make(), &sim_settings(s, true)).unwrap();
         let reference = compute(
             &Signals {
@@ -1519,16 +1512,7 @@ mod tests {
         let s = scenario("[simulation]\nduration = 0.2\n[control]\nlaw = \"switching-gain\"\n");
         let d = design(&s).unwrap();
         let plant = sim_plant(&s).unwrap();
-        let make = || {
-            Controller::new(
-                &d.surface,
-                &d.plant.ss.a,
-                d.plant.theta_dot_index(),
-                s.reference,
-                build_law(&s, &d).unwrap(),
-                None,
-            )
-        };
+        let make = || build_controller(&s, &d).unwrap();
         let run = simulate(&plant, &mut make(), &sim_settings(&s, true)).unwrap();
         let mut ctl = make();
         let mut dynamic = make();
@@ -1645,16 +1629,7 @@ mod tests {
             let s = scenario(text);
             let d = design(&s).unwrap();
             let plant = sim_plant(&s).unwrap();
-            let make = || {
-                Controller::new(
-                    &d.surface,
-                    &d.plant.ss.a,
-                    d.plant.theta_dot_index(),
-                    s.reference,
-                    build_law(&s, &d).unwrap(),
-                    s.actuator.voltage_limit,
-                )
-            };
+            let make = || build_controller(&s, &d).unwrap();
             let mut runs = Vec::new();
             for baseline in [true, false] {
                 let before = force_baseline_loop(baseline);
@@ -1725,14 +1700,7 @@ mod tests {
         let s = scenario("[simulation]\nduration = 0.1\n");
         let d = design(&s).unwrap();
         let plant = sim_plant(&s).unwrap();
-        let mut ctl = Controller::new(
-            &d.surface,
-            &d.plant.ss.a,
-            d.plant.theta_dot_index(),
-            s.reference,
-            build_law(&s, &d).unwrap(),
-            None,
-        );
+        let mut ctl = build_controller(&s, &d).unwrap();
         let other = ReferenceSpec {
             target: 1.0,
             ..s.reference

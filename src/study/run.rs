@@ -165,9 +165,8 @@ pub fn run_scenario(s: &Scenario) -> Result<ScenarioRun> {
 /// As [`run_scenario`], reusing a design; `interruptible` as [`SimSettings::interruptible`].
 pub fn run_designed(s: &Scenario, designed: Designed, interruptible: bool) -> Result<ScenarioRun> {
     let plant = sim_plant(s)?;
-    let law = build_law(s, &designed)?;
-    let name = crate::control::ControlLaw::name(&law);
-    let mut ctl = controller(s, &designed, law);
+    let mut ctl = build_controller(s, &designed)?;
+    let name = crate::control::ControlLaw::name(ctl.law());
     let settings = SimSettings {
         interruptible,
         ..sim_settings(s, true)
@@ -192,16 +191,19 @@ pub fn run_designed(s: &Scenario, designed: Designed, interruptible: bool) -> Re
     })
 }
 
-/// The scenario's controller on its design.
-fn controller(s: &Scenario, d: &Designed, law: AnyLaw) -> Controller<AnyLaw> {
-    Controller::new(
+/// The scenario's controller on its design: the surface, the reference, the law of
+/// `[control]` ([`build_law`]) and the actuator's voltage limit.
+///
+/// Errors: as [`build_law`].
+pub fn build_controller(s: &Scenario, d: &Designed) -> Result<Controller<AnyLaw>> {
+    Ok(Controller::new(
         &d.surface,
         &d.plant.ss.a,
         d.plant.theta_dot_index(),
         s.reference,
-        law,
+        build_law(s, d)?,
         s.actuator.voltage_limit,
-    )
+    ))
 }
 
 /// One scenario, designed and simulated for its metrics only (`simulate --summary-only`).
@@ -222,9 +224,8 @@ pub struct ScenarioMetrics {
 pub fn run_scenario_metrics(s: &Scenario, interruptible: bool) -> Result<ScenarioMetrics> {
     let designed = design(s)?;
     let plant = sim_plant(s)?;
-    let law = build_law(s, &designed)?;
-    let name = crate::control::ControlLaw::name(&law);
-    let mut ctl = controller(s, &designed, law);
+    let mut ctl = build_controller(s, &designed)?;
+    let name = crate::control::ControlLaw::name(ctl.law());
     let settings = SimSettings {
         interruptible,
         ..sim_settings(s, false)

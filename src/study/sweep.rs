@@ -141,8 +141,8 @@ use crate::scenario::{LawKind, Scenario};
 use crate::sim::engine::{
     sample_count, simulate_with_metrics, MetricScratch, ReferenceTable, SimPlant,
 };
-use crate::sim::{Controller, Metrics};
-use crate::study::run::{build_law, metric_settings, sim_plant, sim_settings, Designed};
+use crate::sim::Metrics;
+use crate::study::run::{build_controller, metric_settings, sim_plant, sim_settings, Designed};
 
 /// Default `samples` when `[sweep.parameters]` is given.
 pub const DEFAULT_SAMPLES: usize = 100;
@@ -1461,15 +1461,7 @@ impl Plan {
                 Some(p) => p.clone()?,
                 None => Arc::new(sim_plant(&s).map_err(|e| e.to_string())?),
             };
-            let law = build_law(&s, &design).map_err(|e| e.to_string())?;
-            let mut ctl = Controller::new(
-                &design.surface,
-                &design.plant.ss.a,
-                design.plant.theta_dot_index(),
-                s.reference,
-                law,
-                s.actuator.voltage_limit,
-            );
+            let mut ctl = build_controller(&s, &design).map_err(|e| e.to_string())?;
             let run = simulate_with_metrics(
                 &plant,
                 &mut ctl,
