@@ -23,40 +23,31 @@ pub fn describe_toml_error(e: &toml::de::Error, text: &str) -> String {
     format!("{location}{key}{msg}{hint}")
 }
 
-/// The dotted key written on 1-based `line` (`table.key`), if that line is a `key = value` line.
+/// The dotted key written on 1-based `line` (`table.key`, with parts that are not bare keys
+/// quoted, as errors name fields), if a key is set on that line: the first one, so the outer
+/// key of an inline table.
 fn key_at(text: &str, line: usize) -> Option<String> {
-    let mut table = String::new();
-    for (i, l) in text.lines().enumerate() {
-        let t = l.trim_start();
-        if let Some(h) = header(t) {
-            table = h;
-        } else if i + 1 == line {
-            let (k, _) = t.split_once('=')?;
-            let k = k.trim().trim_matches('"');
-            return Some(if table.is_empty() {
-                k.to_string()
-            } else {
-                format!("{table}.{k}")
-            });
+    let mut found = None;
+    Scanner::new(text).keys(&mut |path: &[String], offset: usize| {
+        let is_header = text.as_bytes().get(offset) == Some(&b'[');
+        if found.is_none() && !is_header && line_col(text, offset).0 == line {
+            found = Some(dotted(path));
         }
-        if i + 1 >= line {
-            break;
-        }
-    }
-    None
+    });
+    found
 }
 
-/// The table name of a `[table]` or `[[table]]` header line.
-fn header(line: &str) -> Option<String> {
-    let h = line.strip_prefix('[')?;
-    Some(
-        h.trim_start_matches('[')
-            .split(']')
-            .next()
-            .unwrap_or("")
-            .trim()
-            .to_string(),
-    )
+/// A key path as TOML writes it: parts joined by dots, quoted where they are not bare keys.
+fn dotted(path: &[String]) -> String {
+    let bare = |p: &str| {
+        !p.is_empty()
+            && p.bytes()
+                .all(|c| c.is_ascii_alphanumeric() || c == b'_' || c == b'-')
+    };
+    path.iter()
+        .map(|p| if bare(p) { p.clone() } else { format!("{p:?}") })
+        .collect::<Vec<_>>()
+        .join(".")
 }
 
 /// 1-based line and column of a byte offset.
@@ -434,6 +425,23 @@ mod tests {
             None
         );
         assert_eq!(edit_distance("kitten", "sitting"), 3);
+    }
+
+    #[test]
+    fn the_key_on_a_line_is_named_as_errors_name_fields() {
+        let text = "[arm]\nlength = 1\n[sweep.parameters]\n\"plant.arm.payload_mass\" = { uniform = 3 }\n  'control.gain' = 1\n[simulation]\n";
+        assert_eq!(key_at(text, 2).as_deref(), Some("arm.length"));
+        assert_eq!(
+            key_at(text, 4).as_deref(),
+            Some("sweep.parameters.\"plant.arm.payload_mass\"")
+        );
+        assert_eq!(
+            key_at(text, 5).as_deref(),
+            Some("sweep.parameters.\"control.gain\"")
+        );
+        // A header line sets no key, and a line past the end has none.
+        assert_eq!(key_at(text, 3), None);
+        assert_eq!(key_at(text, 40), None);
     }
 
     #[test]
