@@ -44,7 +44,8 @@ use serde::{Deserialize, Serialize};
 
 use super::controller::{ControlOutput, Controller, Kernel};
 use super::metrics::{
-    finite, rise_time, segment_starts, settling_time, MetricSettings, Metrics, WELCH_SEGMENT_LEN,
+    finite, rise_time, segment_starts, settling_time, MetricSettings, Metrics, Signals,
+    WELCH_SEGMENT_LEN,
 };
 use crate::control::{ControlLaw, RefPoint, ReferenceSpec};
 use crate::error::{Error, Result};
@@ -119,6 +120,20 @@ pub struct Run {
     pub z_end: f64,
     /// Final state.
     pub x_end: Vec<f64>,
+}
+
+impl Run {
+    /// The recorded signals, as [`metrics::compute`](super::metrics::compute) reads them.
+    pub fn signals(&self) -> Signals<'_> {
+        Signals {
+            step: self.step,
+            theta: &self.theta,
+            theta_ref: &self.theta_ref,
+            deflection: &self.deflection,
+            u: &self.u,
+            s: &self.s,
+        }
+    }
 }
 
 /// The plant the loop acts on: its exact ZOH model and the tip shape for the deflection output.
@@ -1425,7 +1440,7 @@ fn butterflies(
 mod tests {
     use super::*;
     use crate::scenario::Scenario;
-    use crate::sim::metrics::{compute, Signals};
+    use crate::sim::metrics::compute;
     use crate::study::run::{
         build_controller, build_law, design, metric_settings, sim_plant, sim_settings,
     };
@@ -1439,18 +1454,7 @@ mod tests {
         let plant = sim_plant(s).unwrap();
         let make = || build_controller(s, &d).unwrap();
         let run = simulate(&plant, &mut make(), &sim_settings(s, true)).unwrap();
-        let reference = compute(
-            &Signals {
-                step: run.step,
-                theta: &run.theta,
-                theta_ref: &run.theta_ref,
-                deflection: &run.deflection,
-                u: &run.u,
-                s: &run.s,
-            },
-            &metric_settings(s),
-        )
-        .unwrap();
+        let reference = compute(&run.signals(), &metric_settings(s)).unwrap();
         let samples = sample_count(s.simulation.step, s.simulation.duration).unwrap();
         let t = ReferenceTable::new(s.reference, s.simulation.step, samples);
         let mut scratch = MetricScratch::default();

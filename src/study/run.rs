@@ -12,8 +12,8 @@ use crate::physics::{exact_frequencies, Plant};
 use crate::scenario::{LawKind, Scenario};
 use crate::sim::engine::{simulate_with_metrics, MetricScratch, StreamedRun};
 use crate::sim::{
-    apply_coefficient_change, simulate, Controller, MetricSettings, Metrics, Run, Signals,
-    SimPlant, SimSettings,
+    apply_coefficient_change, simulate, Controller, MetricSettings, Metrics, Run, SimPlant,
+    SimSettings,
 };
 
 /// The design model with its surface.
@@ -172,17 +172,7 @@ pub fn run_designed(s: &Scenario, designed: Designed, interruptible: bool) -> Re
         ..sim_settings(s, true)
     };
     let run = simulate(&plant, &mut ctl, &settings)?;
-    let metrics = crate::sim::metrics::compute(
-        &Signals {
-            step: run.step,
-            theta: &run.theta,
-            theta_ref: &run.theta_ref,
-            deflection: &run.deflection,
-            u: &run.u,
-            s: &run.s,
-        },
-        &metric_settings(s),
-    )?;
+    let metrics = crate::sim::metrics::compute(&run.signals(), &metric_settings(s))?;
     Ok(ScenarioRun {
         designed,
         law: name,
