@@ -205,7 +205,7 @@ fn law2_is_law1_with_the_gain_m_plus_sum_delta_x_in_the_fig6_run() {
         .iter()
         .map(|a| s.control.bound * a.abs())
         .collect();
-    assert_eq!(law.delta, delta);
+    assert_eq!(law.delta(), delta.as_slice());
     let mut ctl = Controller::new(
         &d.surface,
         &d.plant.ss.a,

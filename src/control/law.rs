@@ -5,6 +5,7 @@
 
 use nalgebra::DMatrix;
 use serde::Serialize;
+use wide::f64x2;
 
 use crate::error::{Error, Result};
 
@@ -36,6 +37,28 @@ impl Switching {
                 }
             }
             Switching::Saturation { width } => (s / width).clamp(-1.0, 1.0),
+        }
+    }
+
+    /// `gain eval(s)`, the same value, with the sign case formed by bit operations instead of
+    /// a comparison, a choice and a multiplication: `gain` with its sign flipped when s is
+    /// negative, `0 gain` when s is zero or NaN. A product with +-1 or 0 is exact, so only the
+    /// time changes (the bits too only for a NaN gain, whose sign a flip and a product treat
+    /// differently); on the closed loop's critical path, from s to u, that is worth having.
+    #[inline(always)]
+    pub fn scale(self, s: f64, gain: f64) -> f64 {
+        match self {
+            Switching::Sign => {
+                // False for +-0 and NaN, like `eval`.
+                if s.abs() > 0.0 {
+                    // In SIMD registers, where the bit operations are floating-point ones.
+                    let sign_bit = f64x2::splat(s) & f64x2::splat(-0.0);
+                    (f64x2::splat(gain) ^ sign_bit).to_array()[0]
+                } else {
+                    0.0 * gain
+                }
+            }
+            Switching::Saturation { .. } => gain * self.eval(s),
         }
     }
 }
@@ -88,7 +111,7 @@ impl ControlLaw for SignLaw {
     }
     #[inline(always)]
     fn control(&mut self, i: &LawInput) -> f64 {
-        i.u_eq + self.gain * self.switching.eval(i.s)
+        i.u_eq + self.switching.scale(i.s, self.gain)
     }
 }
 
@@ -102,32 +125,47 @@ impl ControlLaw for SignLaw {
 ///
 /// # Arithmetic
 ///
-/// The law is evaluated in that form, `u = u_eq + G(x) sign(s)` with
-/// `G(x) = M + sum_i delta_(i-1) |X_i|` ([`equivalent_gain`](Self::equivalent_gain)): `G`
-/// depends on the state only, so a processor computes it while s is still being formed, and
-/// the switching term costs one multiplication after `sign(s)`. Each `X_i` is summed left to
-/// right, `((p_i0 x_0 + p_i1 x_1) + ...)`; the sum over i is formed as `dot` forms its sums
-/// (even and odd terms apart, then added), then added to M. The fixed-size path gives the same
-/// bits.
+/// The law is evaluated in that form, as `u = (u_eq + M sign(s)) + S(x) sign(s)` with
+/// `S(x) = sum_i |Y_i|` and `Y = D P^-1 x`, `D = diag(delta)`, so that the eq. 36 gain is
+/// `M + S(x)` ([`equivalent_gain`](Self::equivalent_gain)). `delta_i |X_i| = |delta_i X_i|`
+/// because the bounds are `>= 0` ([`new`](Self::new) checks it), so the bounds are folded
+/// into the rows of `P^-1` once, at construction. The order of the operations is chosen for
+/// the closed loop, whose speed is set by the chain of dependent operations from the state to
+/// u (each sample waits for the previous one's state), and in which the law is most of the
+/// arithmetic of a step:
+/// - `Y` is formed by columns, `Y = sum_j (D P^-1)_j x_j`, as two partial sums, of the even
+///   and of the odd columns (each left to right), then added: the rows advance together, two
+///   at a time in one vector operation, and each chain is `n/2` additions long;
+/// - `S` sums `|Y_i|` as [`dot`](crate::sim::controller::dot) sums, the even and the odd rows
+///   apart, then added: the two lanes of those vectors;
+/// - `M sign(s)` is added to `u_eq` while `S` is being formed, and both products with
+///   `sign(s)` are sign flips ([`Switching::scale`]), so one addition waits for `S`.
+///
+/// The fixed-size path ([`ControlLaw::control_sized`]) performs those operations on pairs of
+/// rows (SIMD lanes, through the `wide` crate; an odd last row is paired with a zero row, which
+/// adds an exact `+0`), the dynamic path one row at a time: for a finite state they give the
+/// same bits. Against eqs. 37-38 as printed, and against law 1 with the gain `M + S(x)`, the
+/// result agrees to rounding (tests check both).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SwitchingGainLaw {
     /// Discontinuity gain M = eta, V.
     pub gain: f64,
     /// Bounds delta_0..delta_(n-1) on the changes of a_0..a_(n-1) (eq. 34).
-    pub delta: Vec<f64>,
+    delta: Vec<f64>,
     /// sign or boundary layer (applied to s; sign(x_i s) becomes sign(x_i) sat(s/phi)).
     pub switching: Switching,
-    /// P^-1, column-major (column j is entries `j n .. (j + 1) n`), n x n: `X = P^-1 x` is then
-    /// a sum of columns scaled by `x_j`, which vectorises across rows.
+    /// `D P^-1` by columns, each column as `ceil(n / 2)` pairs of rows (a zero row pads an odd
+    /// n): pair r of column j is entry `j ceil(n / 2) + r`.
     #[serde(skip)]
-    p_inv: Vec<f64>,
+    columns: Vec<[f64; 2]>,
 }
 
 impl SwitchingGainLaw {
     /// Builds law 2 from its gain, bounds and the canonical transform `P^-1`.
     ///
-    /// Errors: `p_inv` not square, larger than [`MAX_STATES`], or `delta` without one entry
-    /// per canonical state.
+    /// Errors: `p_inv` not square, larger than [`MAX_STATES`] or not finite; `delta` without
+    /// one entry per canonical state, or with an entry that is not finite and `>= 0` (eq. 34
+    /// bounds magnitudes).
     pub fn new(
         gain: f64,
         delta: Vec<f64>,
@@ -142,6 +180,18 @@ impl SwitchingGainLaw {
                 format!("must be square with at most {MAX_STATES} rows"),
             ));
         }
+        for j in 0..n {
+            for i in 0..n {
+                let v = p_inv[(i, j)];
+                if !v.is_finite() {
+                    return Err(Error::invalid(
+                        format!("P^-1[({i}, {j})]"),
+                        v,
+                        "must be finite (the canonical transform failed)",
+                    ));
+                }
+            }
+        }
         if delta.len() != n {
             return Err(Error::DimensionMismatch {
                 field: "control.delta".into(),
@@ -150,63 +200,99 @@ impl SwitchingGainLaw {
                 why: "one bound per canonical coefficient a_0..a_(n-1)".into(),
             });
         }
+        if let Some((i, v)) = delta
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+        {
+            return Err(Error::invalid(
+                format!("control.delta[{i}]"),
+                v,
+                "must be finite and >= 0",
+            ));
+        }
+        let scaled = |i: usize, j: usize| if i < n { delta[i] * p_inv[(i, j)] } else { 0.0 };
+        let columns = (0..n)
+            .flat_map(|j| (0..n.div_ceil(2)).map(move |r| [scaled(2 * r, j), scaled(2 * r + 1, j)]))
+            .collect();
         Ok(Self {
             gain,
             delta,
             switching,
-            p_inv: p_inv.as_slice().to_vec(),
+            columns,
         })
     }
 
-    /// The state-dependent gain of eq. 36 at state x: `M + sum delta_(i-1) |X_i|`, `X = P^-1 x`.
-    #[inline]
-    pub fn equivalent_gain(&self, x: &[f64]) -> f64 {
-        let n = self.delta.len();
-        let mut canonical = [0.0; MAX_STATES];
-        let canonical = &mut canonical[..n];
-        for (j, (column, &xj)) in self.p_inv.chunks_exact(n).zip(x).enumerate() {
-            for (c, &p) in canonical.iter_mut().zip(column) {
-                *c = if j == 0 { p * xj } else { *c + p * xj };
-            }
-        }
-        self.gain + weighted_abs_sum(&self.delta, canonical)
+    /// The bounds delta_0..delta_(n-1).
+    pub fn delta(&self) -> &[f64] {
+        &self.delta
     }
 
-    /// [`equivalent_gain`](Self::equivalent_gain) for a state of `N` entries (`N` = the
-    /// number of states), with the same operations in the same order; `None` for another `N`.
-    #[inline(always)]
-    fn equivalent_gain_sized<const N: usize>(&self, x: &[f64; N]) -> Option<f64> {
-        let (columns, _) = self.p_inv.as_chunks::<N>();
-        let columns: &[[f64; N]; N] = columns.try_into().ok()?;
-        let delta: &[f64; N] = self.delta.as_slice().try_into().ok()?;
-        let mut canonical = columns[0].map(|p| p * x[0]);
-        for (column, &xj) in columns.iter().zip(x).skip(1) {
-            for (c, &p) in canonical.iter_mut().zip(column) {
-                *c += p * xj;
+    /// The state-dependent gain of eq. 36 at state x: `M + sum delta_(i-1) |X_i|`, `X = P^-1 x`,
+    /// as `M + S(x)` in the law's arithmetic.
+    #[inline]
+    pub fn equivalent_gain(&self, x: &[f64]) -> f64 {
+        self.gain + self.weighted_magnitude(x)
+    }
+
+    /// `S(x) = sum_i |(D P^-1 x)_i|`, one row at a time, in the order of the type's
+    /// documentation.
+    fn weighted_magnitude(&self, x: &[f64]) -> f64 {
+        let n = self.delta.len();
+        let pairs = n.div_ceil(2);
+        let (mut even, mut odd) = (-0.0, -0.0);
+        for i in 0..n {
+            let entry = |j: usize| self.columns[j * pairs + i / 2][i % 2];
+            let (mut by_even, mut by_odd) = (-0.0, -0.0);
+            for (j, &xj) in x.iter().enumerate().take(n) {
+                if j % 2 == 0 {
+                    by_even += entry(j) * xj;
+                } else {
+                    by_odd += entry(j) * xj;
+                }
+            }
+            let y: f64 = by_even + by_odd;
+            if i % 2 == 0 {
+                even += y.abs();
+            } else {
+                odd += y.abs();
             }
         }
-        Some(self.gain + weighted_abs_sum(delta, &canonical))
+        even + odd
+    }
+
+    /// [`weighted_magnitude`](Self::weighted_magnitude) for a state of `N >= 2` entries
+    /// (`N` = the number of states), on pairs of rows; `None` for another `N`.
+    #[inline(always)]
+    fn weighted_magnitude_sized<const N: usize>(&self, x: &[f64; N]) -> Option<f64> {
+        let pairs = N.div_ceil(2);
+        if N < 2 || self.delta.len() != N || self.columns.len() != N * pairs {
+            return None;
+        }
+        let column = |j: usize, r: usize| f64x2::new(self.columns[j * pairs + r]);
+        let mut even = [f64x2::ZERO; MAX_STATES / 2];
+        let mut odd = [f64x2::ZERO; MAX_STATES / 2];
+        for r in 0..pairs {
+            even[r] = column(0, r) * f64x2::splat(x[0]);
+            odd[r] = column(1, r) * f64x2::splat(x[1]);
+        }
+        for (j, &xj) in x.iter().enumerate().skip(2) {
+            let acc = if j % 2 == 0 { &mut even } else { &mut odd };
+            for (r, a) in acc.iter_mut().enumerate().take(pairs) {
+                *a += column(j, r) * f64x2::splat(xj);
+            }
+        }
+        let mut sum = (even[0] + odd[0]).abs();
+        for r in 1..pairs {
+            sum += (even[r] + odd[r]).abs();
+        }
+        let [even_rows, odd_rows] = sum.to_array();
+        Some(even_rows + odd_rows)
     }
 }
 
 /// The largest state the fixed buffers of the laws hold (the simulator's limit).
 pub const MAX_STATES: usize = 24;
-
-/// `sum_i w_i |v_i|` as [`dot`](crate::sim::controller::dot) sums: the even and the odd terms
-/// apart, each left to right from -0.0, then added (two chains of additions: the gain lies on
-/// the closed loop's critical path, from the state to u).
-#[inline(always)]
-fn weighted_abs_sum(w: &[f64], v: &[f64]) -> f64 {
-    let (mut even, mut odd) = (-0.0, -0.0);
-    for (k, (w, v)) in w.iter().zip(v).enumerate() {
-        if k % 2 == 0 {
-            even += w * v.abs();
-        } else {
-            odd += w * v.abs();
-        }
-    }
-    even + odd
-}
 
 impl ControlLaw for SwitchingGainLaw {
     fn name(&self) -> &'static str {
@@ -215,12 +301,15 @@ impl ControlLaw for SwitchingGainLaw {
     #[inline(always)]
     fn control(&mut self, i: &LawInput) -> f64 {
         // delta sign(X_i s) X_i = delta |X_i| sign(s); with a boundary layer sign(s) -> sat.
-        i.u_eq + self.equivalent_gain(i.x) * self.switching.eval(i.s)
+        let magnitude = self.weighted_magnitude(i.x);
+        (i.u_eq + self.switching.scale(i.s, self.gain)) + self.switching.scale(i.s, magnitude)
     }
     #[inline(always)]
     fn control_sized<const N: usize>(&mut self, i: &LawInput, x: &[f64; N]) -> f64 {
-        match self.equivalent_gain_sized(x) {
-            Some(g) => i.u_eq + g * self.switching.eval(i.s),
+        match self.weighted_magnitude_sized(x) {
+            Some(m) => {
+                (i.u_eq + self.switching.scale(i.s, self.gain)) + self.switching.scale(i.s, m)
+            }
             None => self.control(i),
         }
     }
@@ -309,14 +398,119 @@ mod tests {
             assert_relative_eq!(u, printed, max_relative = 1e-14, epsilon = 1e-15);
             let xa: [f64; 4] = x.clone().try_into().unwrap();
             assert_eq!(law2.control_sized(&input, &xa).to_bits(), u.to_bits());
+            // Law 1 with the eq. 36 gain: the same voltage up to the order of the two final
+            // additions, u_eq + (M + S) sign(s) against (u_eq + M sign(s)) + S sign(s), which
+            // differ by at most 2 eps (|u_eq| + M + S) (two roundings each side).
+            let gain = law2.equivalent_gain(&x);
             let mut law1 = SignLaw {
-                gain: law2.equivalent_gain(&x),
+                gain,
                 switching: Switching::Sign,
             };
-            assert_eq!(law1.control(&input).to_bits(), u.to_bits());
+            let bound = 2.0 * f64::EPSILON * (0.37 + gain);
+            assert!((law1.control(&input) - u).abs() <= bound, "k = {k}");
             checked += usize::from(s != 0.0 && u != 0.37);
         }
         assert!(checked > 30, "the switching term must be exercised");
+    }
+
+    /// The fixed-size path on pairs of rows against the dynamic one, for an even and an odd
+    /// size (the odd one pads its last pair with a zero row), and both against `P^-1 x` from
+    /// nalgebra.
+    #[test]
+    fn law_2_fixed_size_path_gives_the_dynamic_bits_for_even_and_odd_sizes() {
+        fn check<const N: usize>() {
+            let p_inv = DMatrix::from_fn(N, N, |i, j| {
+                (((i * 5 + j * 11) % 13) as f64 - 6.0) * 10f64.powi((i + 2 * j) as i32 % 5 - 2)
+            });
+            let delta: Vec<f64> = (0..N).map(|i| (i % 3) as f64 * 0.7).collect();
+            let mut law =
+                SwitchingGainLaw::new(0.01, delta.clone(), Switching::Sign, &p_inv).unwrap();
+            for k in 0..200 {
+                let x: [f64; N] =
+                    std::array::from_fn(|j| ((k * 7 + j * 31) % 19) as f64 / 3.0 - 3.1);
+                let s = ((k * 5) % 9) as f64 - 4.0;
+                let input = LawInput {
+                    s,
+                    u_eq: -0.2,
+                    x: &x,
+                };
+                let u = law.control(&input);
+                // The fixed-size arithmetic itself, not a fallback to the dynamic one.
+                let sized = law.weighted_magnitude_sized(&x).expect("a fixed-size path");
+                assert_eq!(
+                    sized.to_bits(),
+                    law.weighted_magnitude(&x).to_bits(),
+                    "N {N}"
+                );
+                assert_eq!(
+                    law.control_sized(&input, &x).to_bits(),
+                    u.to_bits(),
+                    "N {N}"
+                );
+                let canonical = &p_inv * nalgebra::DVector::from_column_slice(&x);
+                let expected = 0.01 + (0..N).map(|i| delta[i] * canonical[i].abs()).sum::<f64>();
+                // Rounding of 2 N terms of magnitude up to max |delta p x|.
+                let scale: f64 = (0..N)
+                    .flat_map(|i| (0..N).map(move |j| (i, j)))
+                    .map(|(i, j)| (delta[i] * p_inv[(i, j)] * x[j]).abs())
+                    .sum();
+                let gain = law.equivalent_gain(&x);
+                assert!(
+                    (gain - expected).abs() <= 4.0 * N as f64 * f64::EPSILON * scale,
+                    "N {N}: {gain} against {expected}"
+                );
+            }
+        }
+        check::<6>();
+        check::<5>();
+        check::<2>();
+    }
+
+    #[test]
+    fn scale_is_the_product_with_eval() {
+        let values = [
+            0.0,
+            -0.0,
+            1e-300,
+            -1e-300,
+            3.0,
+            -3.0,
+            f64::INFINITY,
+            f64::NAN,
+        ];
+        for s in values.into_iter().chain([f64::NEG_INFINITY]) {
+            for gain in [0.0, 0.5, 2.0, -1.5, 1e300, f64::INFINITY] {
+                let sat = Switching::Saturation { width: 0.7 };
+                for sw in [Switching::Sign, sat] {
+                    let (a, b) = (sw.scale(s, gain), gain * sw.eval(s));
+                    assert!(
+                        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+                        "{sw:?}: s {s}, gain {gain}: {a} against {b}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn law_2_refuses_negative_or_non_finite_bounds_and_a_non_finite_transform() {
+        for bad in [-0.1, f64::NAN, f64::INFINITY] {
+            let e = SwitchingGainLaw::new(
+                0.1,
+                vec![0.0, 1.0, bad, 0.0],
+                Switching::Sign,
+                &test_p_inv(),
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains("control.delta[2]") && e.contains(">= 0"), "{e}");
+        }
+        let mut p = test_p_inv();
+        p[(1, 3)] = f64::NAN;
+        let e = SwitchingGainLaw::new(0.1, vec![0.0; 4], Switching::Sign, &p)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("P^-1[(1, 3)]") && e.contains("finite"), "{e}");
     }
 
     #[test]

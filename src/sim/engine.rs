@@ -478,10 +478,11 @@ fn wrong_size(n: usize) -> Error {
 const POLL_EVERY: usize = 1 << 16;
 
 /// The closed loop, compiled twice: for the baseline x86-64 instruction set and, chosen at
-/// run time when the processor has it, for AVX2 (vectors of four doubles instead of two, for
-/// the column updates of `Ad x` and `P^-1 x`). Both perform the same IEEE operations in the
-/// same order (Rust never contracts `a * b + c` into a fused multiply-add, and vectorising
-/// the independent rows changes no rounding), so they give the same bits; a test checks it.
+/// run time when the processor has it, for AVX2 (vectors of four doubles instead of two for
+/// the column updates of `Ad x`; law 2's explicit two-lane vectors are the same in both, with
+/// the AVX encoding). Both perform the same IEEE operations in the same order (Rust never
+/// contracts `a * b + c` into a fused multiply-add, and vectorising the independent rows
+/// changes no rounding), so they give the same bits; a test checks it.
 #[inline(always)]
 fn closed_loop<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Recorder<N>>(
     zoh: &Zoh<N>,

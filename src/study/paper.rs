@@ -546,7 +546,7 @@ fn gain_trace(r: &StudyRun, comparison_gain: f64) -> Result<GainTrace> {
         let xv = nalgebra::DVector::from_column_slice(x);
         let canonical = p_inv * xv;
         let mut total = law.gain;
-        for ((trace, delta), xi) in terms.iter_mut().zip(&law.delta).zip(canonical.iter()) {
+        for ((trace, delta), xi) in terms.iter_mut().zip(law.delta()).zip(canonical.iter()) {
             let term = delta * xi.abs();
             trace.push(term);
             total += term;
@@ -574,7 +574,7 @@ fn gain_trace(r: &StudyRun, comparison_gain: f64) -> Result<GainTrace> {
         file: r.file,
         gain: law.gain,
         comparison_gain,
-        delta: law.delta.clone(),
+        delta: law.delta().to_vec(),
         at_start: effective.first().copied().unwrap_or(law.gain),
         max,
         max_at: t.get(max_i).copied().unwrap_or(0.0),
