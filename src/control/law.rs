@@ -476,9 +476,10 @@ mod tests {
             3.0,
             -3.0,
             f64::INFINITY,
+            f64::NEG_INFINITY,
             f64::NAN,
         ];
-        for s in values.into_iter().chain([f64::NEG_INFINITY]) {
+        for s in values {
             for gain in [0.0, 0.5, 2.0, -1.5, 1e300, f64::INFINITY] {
                 let sat = Switching::Saturation { width: 0.7 };
                 for sw in [Switching::Sign, sat] {
