@@ -251,14 +251,8 @@ impl Scenario {
             ));
         }
         if let Some(d) = &c.delta {
-            for (i, v) in d.iter().enumerate() {
-                if !(v.is_finite() && *v >= 0.0) {
-                    return Err(Error::invalid(
-                        format!("control.delta[{i}]"),
-                        v,
-                        "must be finite and >= 0",
-                    ));
-                }
+            for (i, &v) in d.iter().enumerate() {
+                crate::error::require_non_negative(&format!("control.delta[{i}]"), v)?;
             }
         }
         if let (Some(d), LawKind::SwitchingGain) = (&c.delta, c.law) {

@@ -200,16 +200,8 @@ impl SwitchingGainLaw {
                 why: "one bound per canonical coefficient a_0..a_(n-1)".into(),
             });
         }
-        if let Some((i, v)) = delta
-            .iter()
-            .enumerate()
-            .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
-        {
-            return Err(Error::invalid(
-                format!("control.delta[{i}]"),
-                v,
-                "must be finite and >= 0",
-            ));
+        for (i, &v) in delta.iter().enumerate() {
+            crate::error::require_non_negative(&format!("control.delta[{i}]"), v)?;
         }
         let scaled = |i: usize, j: usize| if i < n { delta[i] * p_inv[(i, j)] } else { 0.0 };
         let columns = (0..n)
