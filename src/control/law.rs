@@ -130,9 +130,9 @@ impl ControlLaw for SignLaw {
 /// `M + S(x)` ([`equivalent_gain`](Self::equivalent_gain)). `delta_i |X_i| = |delta_i X_i|`
 /// because the bounds are `>= 0` ([`new`](Self::new) checks it), so the bounds are folded
 /// into the rows of `P^-1` once, at construction. The order of the operations is chosen for
-/// the closed loop, whose speed is set by the chain of dependent operations from the state to
-/// u (each sample waits for the previous one's state), and in which the law is most of the
-/// arithmetic of a step:
+/// the closed loop, in which the law is most of the arithmetic of a step and which is slowed
+/// by the chain of dependent operations from the state to u (each sample waits for the
+/// previous one's state):
 /// - `Y` is formed by columns, `Y = sum_j (D P^-1)_j x_j`, as two partial sums, of the even
 ///   and of the odd columns (each left to right), then added: the rows advance together, two
 ///   at a time in one vector operation, and each chain is `n/2` additions long;
