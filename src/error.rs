@@ -108,6 +108,17 @@ pub enum Error {
         completed: String,
     },
 
+    /// A run needs more memory than the system would allocate.
+    #[error("{what} needs {bytes} bytes ({:.1} GB), more than the system would allocate: {remedy}", *.bytes as f64 / 1e9)]
+    OutOfMemory {
+        /// What the memory is for.
+        what: String,
+        /// How many bytes it needs.
+        bytes: usize,
+        /// Which setting to change.
+        remedy: String,
+    },
+
     /// Output formatting failed (CSV, JSON, plot).
     #[error("could not write {what}: {detail}")]
     Output {

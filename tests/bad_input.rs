@@ -205,3 +205,63 @@ fn a_run_failing_while_it_writes_leaves_the_earlier_outputs_as_they_were() {
         b"the user's"
     );
 }
+
+/// A run whose signals do not fit in memory is refused before it starts, with the bytes it
+/// needs and what to change, instead of the process being aborted by the allocator (or killed
+/// by the system while it fills them). An address-space limit (`ulimit -v`, 2 GB) stands for a
+/// small machine: 1e8 steps need 4.8 GB of signals. An earlier result stays as it was.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_run_too_large_for_memory_is_refused_with_what_it_needs() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("long.toml");
+    std::fs::write(
+        &scenario,
+        "[simulation]\nduration = 100.0\nstep = 1e-6\n[output]\nevery = 10\n",
+    )
+    .unwrap();
+    let out_dir = dir.path().join("out");
+    std::fs::create_dir(&out_dir).unwrap();
+    std::fs::write(out_dir.join("summary.json"), b"earlier").unwrap();
+    for summary_only in [true, false] {
+        let out = Command::new("sh")
+            .arg("-c")
+            .arg(r#"ulimit -v 2000000 && exec "$@""#)
+            .arg("sh")
+            .arg(env!("CARGO_BIN_EXE_flexlink"))
+            .args(["simulate".as_ref(), scenario.as_os_str()])
+            .args(["-o".as_ref(), out_dir.as_os_str()])
+            .args(summary_only.then_some("--summary-only"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            !err.contains("panicked") && !err.contains("memory allocation"),
+            "{err}"
+        );
+        // --summary-only: 5 signals and the metrics' residual tail, 8 bytes each a step. Full
+        // run: 5 signals, and 1e8 / 10 + 1 recorded states of 6 values and an 8-byte index.
+        let bytes = if summary_only {
+            format!("{} bytes", 6 * 8 * 100_000_000_u64)
+        } else {
+            format!(
+                "{} bytes",
+                5 * 8 * 100_000_000_u64 + 10_000_001 * (6 * 8 + 8)
+            )
+        };
+        for fragment in [
+            "100000000 steps of 1e-6 s",
+            &bytes,
+            "GB",
+            "simulation.duration",
+            "simulation.step",
+        ] {
+            assert!(err.contains(fragment), "{fragment:?} missing from: {err}");
+        }
+        assert_eq!(
+            std::fs::read(out_dir.join("summary.json")).unwrap(),
+            b"earlier"
+        );
+    }
+}

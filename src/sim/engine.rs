@@ -669,6 +669,25 @@ impl<const N: usize> Recorder<N> for FullRecorder<'_> {
     }
 }
 
+/// Asks the allocator for `bytes` in one block, released at once and never touched.
+///
+/// Why one block: under Linux's default overcommit policy, a single request beyond what the
+/// machine has is refused, whereas the buffers of a run requested one by one would each be
+/// granted, and the process killed by the system while the loop fills them. With the block
+/// refused, the run stops before it starts, with an [`Error::OutOfMemory`] instead.
+fn probe_memory(bytes: usize) -> std::result::Result<(), std::collections::TryReserveError> {
+    Vec::<u8>::new().try_reserve_exact(bytes)
+}
+
+/// The error for signals of a run that cannot be allocated.
+fn signal_memory_error(bytes: usize, samples: usize, step: f64) -> Error {
+    Error::OutOfMemory {
+        what: format!("keeping the signals of {samples} steps of {step:e} s"),
+        bytes,
+        remedy: "shorten `simulation.duration` or lengthen `simulation.step`".into(),
+    }
+}
+
 /// Records nothing.
 struct NoRecorder;
 
@@ -693,6 +712,10 @@ fn run_recorded<const N: usize, L: ControlLaw>(
     };
     let reference = *ctl.reference();
     let end = if st.keep_signals {
+        let records = samples / every + 1;
+        let bytes = (5 * samples + records * N) * size_of::<f64>() + records * size_of::<usize>();
+        let fail = || signal_memory_error(bytes, samples, h);
+        probe_memory(bytes).map_err(|_| fail())?;
         for v in [
             &mut out.theta,
             &mut out.theta_ref,
@@ -700,10 +723,14 @@ fn run_recorded<const N: usize, L: ControlLaw>(
             &mut out.u,
             &mut out.s,
         ] {
-            v.reserve_exact(samples);
+            v.try_reserve_exact(samples).map_err(|_| fail())?;
         }
-        out.states.reserve_exact((samples / every + 1) * N);
-        out.state_index.reserve_exact(samples / every + 1);
+        out.states
+            .try_reserve_exact(records * N)
+            .map_err(|_| fail())?;
+        out.state_index
+            .try_reserve_exact(records)
+            .map_err(|_| fail())?;
         let mut rec = FullRecorder {
             out: &mut out,
             tip_shape: &plant.tip_shape,
@@ -1109,15 +1136,40 @@ fn run_streamed<const N: usize, L: ControlLaw>(
     let h = st.step;
     let samples = sample_count(h, st.duration)?;
     let zoh = Zoh::<N>::new(plant);
-    for buffer in [
-        &mut scratch.theta,
-        &mut scratch.error,
-        &mut scratch.deflection,
-        &mut scratch.u,
-        &mut scratch.s,
-    ] {
-        if buffer.len() < samples {
-            buffer.resize(samples, 0.0);
+    // The residual tail (`work`) takes at most one value per step, so with it reserved here
+    // the metrics allocate nothing either.
+    let missing: usize = [
+        &scratch.theta,
+        &scratch.error,
+        &scratch.deflection,
+        &scratch.u,
+        &scratch.s,
+    ]
+    .iter()
+    .map(|b| samples.saturating_sub(b.len()))
+    .sum::<usize>()
+        + samples.saturating_sub(scratch.work.capacity());
+    if missing > 0 {
+        let fail = || signal_memory_error(missing * size_of::<f64>(), samples, h);
+        probe_memory(missing * size_of::<f64>()).map_err(|_| fail())?;
+        scratch.work.clear();
+        scratch
+            .work
+            .try_reserve_exact(samples)
+            .map_err(|_| fail())?;
+        for buffer in [
+            &mut scratch.theta,
+            &mut scratch.error,
+            &mut scratch.deflection,
+            &mut scratch.u,
+            &mut scratch.s,
+        ] {
+            if buffer.len() < samples {
+                buffer
+                    .try_reserve_exact(samples - buffer.len())
+                    .map_err(|_| fail())?;
+                buffer.resize(samples, 0.0);
+            }
         }
     }
     let mut rec = BufferRecorder {
@@ -1758,5 +1810,19 @@ mod tests {
         prefetch(std::ptr::without_provenance::<u8>(usize::MAX));
         let points = [RefPoint::default(); 2];
         prefetch(points.as_ptr().wrapping_add(1 << 40));
+    }
+
+    /// The memory check refuses what no machine has, grants what every machine has, and its
+    /// error says how much and what to change.
+    #[test]
+    fn memory_beyond_any_machine_is_refused_with_what_it_needs() {
+        assert!(probe_memory(usize::MAX).is_err());
+        assert!(probe_memory(1 << 20).is_ok());
+        let e = signal_memory_error(48_000_000_000, 1_000_000_000, 1e-6).to_string();
+        assert!(
+            e.contains("1000000000 steps of 1e-6 s needs 48000000000 bytes (48.0 GB)")
+                && e.contains("`simulation.duration`"),
+            "{e}"
+        );
     }
 }

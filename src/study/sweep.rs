@@ -152,7 +152,7 @@ pub const MAX_SAMPLES: usize = 100_000_000;
 /// each); longer runs evaluate the reference at each step.
 pub const MAX_TABLE_POINTS: usize = 4_000_000;
 /// Most controller steps of one sample: a sweep keeps five signals of 8 bytes per step and
-/// thread for the metrics (1 GB per thread at this limit).
+/// thread for the metrics, and the residual tail (1.2 GB per thread at this limit).
 pub const MAX_SAMPLE_STEPS: usize = 25_000_000;
 /// Draws of a truncated normal before giving up on a sample.
 pub const MAX_REDRAWS: usize = 1000;
