@@ -1136,18 +1136,19 @@ fn run_streamed<const N: usize, L: ControlLaw>(
     let h = st.step;
     let samples = sample_count(h, st.duration)?;
     let zoh = Zoh::<N>::new(plant);
+    let signals = [
+        &mut scratch.theta,
+        &mut scratch.error,
+        &mut scratch.deflection,
+        &mut scratch.u,
+        &mut scratch.s,
+    ];
     // The residual tail (`work`) takes at most one value per step, so with it reserved here
     // the metrics allocate nothing either.
-    let missing: usize = [
-        &scratch.theta,
-        &scratch.error,
-        &scratch.deflection,
-        &scratch.u,
-        &scratch.s,
-    ]
-    .iter()
-    .map(|b| samples.saturating_sub(b.len()))
-    .sum::<usize>()
+    let missing = signals
+        .iter()
+        .map(|b| samples.saturating_sub(b.len()))
+        .sum::<usize>()
         + samples.saturating_sub(scratch.work.capacity());
     if missing > 0 {
         let fail = || signal_memory_error(missing * size_of::<f64>(), samples, h);
@@ -1157,13 +1158,7 @@ fn run_streamed<const N: usize, L: ControlLaw>(
             .work
             .try_reserve_exact(samples)
             .map_err(|_| fail())?;
-        for buffer in [
-            &mut scratch.theta,
-            &mut scratch.error,
-            &mut scratch.deflection,
-            &mut scratch.u,
-            &mut scratch.s,
-        ] {
+        for buffer in signals {
             if buffer.len() < samples {
                 buffer
                     .try_reserve_exact(samples - buffer.len())
