@@ -2204,13 +2204,15 @@ pub fn run_cli(
         .map(|r| (r.diverged_at.unwrap_or(duration) / h).round())
         .sum();
     let mut text = report(&summary, &files);
-    let _ = write!(
+    let _ =
+        write!(
         text,
-        "\n{}{} samples in {:.2} s on {} threads: {:.3e} samples/s, {:.3e} closed-loop steps/s",
+        "\n{}{} samples in {:.2} s on {} thread{}: {:.3e} samples/s, {:.3e} closed-loop steps/s",
         note,
         ran,
         secs,
         rayon::current_num_threads(),
+        if rayon::current_num_threads() == 1 { "" } else { "s" },
         ran as f64 / secs.max(1e-9),
         steps / secs.max(1e-9)
     );
