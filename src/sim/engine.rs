@@ -713,7 +713,12 @@ fn run_recorded<const N: usize, L: ControlLaw>(
     let reference = *ctl.reference();
     let end = if st.keep_signals {
         let records = samples / every + 1;
-        let bytes = (5 * samples + records * N) * size_of::<f64>() + records * size_of::<usize>();
+        // In u128: a product that overflows usize (a 32-bit target) is a refusal, not a wrap.
+        let bytes = usize::try_from(
+            (5 * samples as u128 + records as u128 * N as u128) * size_of::<f64>() as u128
+                + records as u128 * size_of::<usize>() as u128,
+        )
+        .unwrap_or(usize::MAX);
         let fail = || signal_memory_error(bytes, samples, h);
         probe_memory(bytes).map_err(|_| fail())?;
         for v in [
@@ -1148,11 +1153,14 @@ fn run_streamed<const N: usize, L: ControlLaw>(
     let missing = signals
         .iter()
         .map(|b| samples.saturating_sub(b.len()))
-        .sum::<usize>()
-        + samples.saturating_sub(scratch.work.capacity());
+        .fold(
+            samples.saturating_sub(scratch.work.capacity()),
+            usize::saturating_add,
+        );
     if missing > 0 {
-        let fail = || signal_memory_error(missing * size_of::<f64>(), samples, h);
-        probe_memory(missing * size_of::<f64>()).map_err(|_| fail())?;
+        let bytes = missing.saturating_mul(size_of::<f64>());
+        let fail = || signal_memory_error(bytes, samples, h);
+        probe_memory(bytes).map_err(|_| fail())?;
         scratch.work.clear();
         scratch
             .work
