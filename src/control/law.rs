@@ -281,6 +281,14 @@ impl SwitchingGainLaw {
         let [even_rows, odd_rows] = sum.to_array();
         Some(even_rows + odd_rows)
     }
+
+    /// `u = (u_eq + M sign(s)) + S sign(s)`, S from either path's
+    /// [`weighted_magnitude`](Self::weighted_magnitude): their final additions in one place,
+    /// since the two paths must give the same bits.
+    #[inline(always)]
+    fn voltage(&self, i: &LawInput, magnitude: f64) -> f64 {
+        (i.u_eq + self.switching.scale(i.s, self.gain)) + self.switching.scale(i.s, magnitude)
+    }
 }
 
 /// The largest state the fixed buffers of the laws hold (the simulator's limit).
@@ -293,17 +301,14 @@ impl ControlLaw for SwitchingGainLaw {
     #[inline(always)]
     fn control(&mut self, i: &LawInput) -> f64 {
         // delta sign(X_i s) X_i = delta |X_i| sign(s); with a boundary layer sign(s) -> sat.
-        let magnitude = self.weighted_magnitude(i.x);
-        (i.u_eq + self.switching.scale(i.s, self.gain)) + self.switching.scale(i.s, magnitude)
+        self.voltage(i, self.weighted_magnitude(i.x))
     }
     #[inline(always)]
     fn control_sized<const N: usize>(&mut self, i: &LawInput, x: &[f64; N]) -> f64 {
-        match self.weighted_magnitude_sized(x) {
-            Some(m) => {
-                (i.u_eq + self.switching.scale(i.s, self.gain)) + self.switching.scale(i.s, m)
-            }
-            None => self.control(i),
-        }
+        let magnitude = self
+            .weighted_magnitude_sized(x)
+            .unwrap_or_else(|| self.weighted_magnitude(i.x));
+        self.voltage(i, magnitude)
     }
 }
 
