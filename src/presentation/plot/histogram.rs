@@ -55,8 +55,9 @@ pub(super) fn draw_histogram<DB: DrawingBackend>(
     let (y0, y1) = match (panel.y_range, panel.log_y) {
         (Some((a, b)), true) => (a.log10(), b.log10()),
         (Some(r), false) => r,
-        // Bars start at zero, so only the top gets padding.
-        (None, false) => (0.0, (max_count.max(1) as f64) * 1.08),
+        // Bars start at zero, so only the top gets padding: a third of the tallest bar, room
+        // for a one-line legend above every bar (the legend goes to the emptiest corner).
+        (None, false) => (0.0, (max_count.max(1) as f64) * 1.35),
         (None, true) => (-0.2, (max_count.max(1) as f64).log10() + 0.25),
     };
     let (mut chart, bounds) = numeric_chart(area, panel, (x0, x1), (y0, y1), sz, what)?;

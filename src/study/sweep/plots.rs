@@ -84,7 +84,8 @@ fn histograms(laws: &[&str], records: &[SampleRecord]) -> Figure {
             panels.push(Panel::histogram(
                 format!("{name}, law {law}"),
                 x_label,
-                format!("stable runs of law {law}"),
+                // The panel title names the law.
+                "stable runs".to_string(),
                 values,
                 0,
             ));
@@ -101,7 +102,7 @@ fn histograms(laws: &[&str], records: &[SampleRecord]) -> Figure {
             panels.push(Panel::histogram(
                 format!("divergence time, law {law}"),
                 "time of divergence [s]",
-                format!("diverged runs of law {law}"),
+                "diverged runs".to_string(),
                 times,
                 0,
             ));
