@@ -27,13 +27,15 @@ use crate::output::atomic::{Committed, Staging};
 use crate::output::lock::OutputLock;
 use crate::presentation::plot::{render_png, render_svg};
 use crate::presentation::report::paper_report;
-use crate::study::paper::{figures, run_study, summary, Study, FIGURES, SCENARIOS};
+use crate::study::compare;
+use crate::study::paper::{figures, run_study, summary, Study, COMPARE_STEM, FIGURES, SCENARIOS};
 
 /// `flexlink paper -o OUT`: runs the study into `out` and returns the summary to print; its last line names the
 /// report. See the [module documentation](self) for what an interrupt keeps.
 pub fn paper(out: &Path) -> Result<String> {
-    // Scenarios, the two analysis steps of run_study, the figures, the report, the commit.
-    let units = SCENARIOS.len() + 2 + FIGURES.len() + 2;
+    // Scenarios, the three analysis steps of run_study (the last is the comparison), the
+    // figures with the comparison's, the report, the commit.
+    let units = SCENARIOS.len() + 3 + FIGURES.len() + 1 + 2;
     let bar = progress::bar(units, "paper study", "{pos}/{len} {msg}");
     let result = OutputLock::acquire(out).and_then(|lock| run_and_write(lock, &bar));
     bar.finish_and_clear();
@@ -92,7 +94,8 @@ fn run_and_write(lock: OutputLock, bar: &ProgressBar) -> Result<(Study, Vec<Path
     // The summary only needs the study, so it is complete from here on and kept on an
     // interrupt, like every figure rendered.
     let json = crate::output::json::to_json(&summary(&study)?)?;
-    let figs = figures(&study)?;
+    let mut figs = figures(&study)?;
+    figs.push((COMPARE_STEM, compare::figure(&study.comparison)));
     let mut rendered = Vec::with_capacity(figs.len());
     for (stem, fig) in &figs {
         if interrupted() {

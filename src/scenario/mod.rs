@@ -55,7 +55,7 @@ pub const DEFAULT_RATE_BOUND: f64 = 10.0;
 #[serde(deny_unknown_fields, default)]
 pub struct SuperTwistingSpec {
     /// Bound L on |d'|, the derivative of the perturbation of s' = -w + d, V/s: the gains are
-    /// derived from it by Levant's rule (k1 = 1.5 sqrt(L), k2 = 1.1 L) unless given, and
+    /// derived from it (k1 = 1.5 sqrt(L), k2 = 1.1 (L + 2 L^2/k1^2), 10 % above a sufficient condition) unless given, and
     /// checked against it (k2 > L) when given.
     pub rate_bound: f64,
     /// Gain k1 of `|s|^(1/2) sign(s)`; with `k2`, replaces the derived gains.
@@ -710,13 +710,13 @@ impl Scenario {
     fn validate_super_twisting(&self) -> Result<()> {
         let st = &self.control.super_twisting;
         crate::error::require_positive("control.super_twisting.rate_bound", st.rate_bound)?;
-        // The derived gain k2 = 1.1 L must stay finite.
+        // The derived gain k2 = 1.1 (L + 2 L^2/k1^2) = 2.08 L must stay finite.
         if st.rate_bound > 1e300 {
             return Err(Error::invalid(
                 "control.super_twisting.rate_bound",
                 crate::format::written(st.rate_bound),
                 "must be at most 1e300 V/s: the gain derived from it, \
-                 control.super_twisting.k2 = 1.1 rate_bound, would overflow",
+                 control.super_twisting.k2 = 2.08 rate_bound, would overflow",
             ));
         }
         for (key, v) in [("k1", st.k1), ("k2", st.k2)] {

@@ -440,8 +440,9 @@ fn thin(t: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
 /// perturbation, the rig loop), one colour per law.
 ///
 /// Where some runs diverge and others do not, the y-range is that of the runs that do not
-/// (with a 10 % margin), so that a diverging run does not flatten the others; a point on the
-/// axis's edge, in the law's colour, marks where each diverging run leaves it.
+/// (with a 10 % margin), so that a diverging run does not flatten the others; a diverging run
+/// is drawn up to where it first leaves the axis, and a point on the axis's edge, in the law's
+/// colour, marks that place.
 pub fn figure(c: &ComparisonRuns) -> Figure {
     let mut panels = Vec::new();
     for (title, which) in [("nominal", 0), ("paper's perturbation", 1), ("rig loop", 2)] {
@@ -493,10 +494,15 @@ fn clipped(title: String, y_label: &str, series: Vec<(Series, bool)>) -> Panel {
         }
         _ => None,
     };
-    for (s, diverged) in series {
+    for (mut s, diverged) in series {
         if let (true, Some((lo, hi))) = (diverged, range) {
-            let leaves = s.x.iter().zip(&s.y).find(|(_, y)| !(lo..=hi).contains(*y));
-            if let Some((&t, &y)) = leaves {
+            let leaves = s.y.iter().position(|y| !(lo..=hi).contains(y));
+            if let Some(k) = leaves {
+                let (t, y) = (s.x[k], s.y[k]);
+                // The run ends at the edge: what it does past its exit (a diverging oscillation
+                // that swings back through the axis) would be drawn as lines across the panel.
+                s.x.truncate(k + 1);
+                s.y.truncate(k + 1);
                 let edge = if y < lo { lo } else { hi };
                 let mut mark = Series::points(
                     format!(

@@ -213,7 +213,9 @@ fn sigint_during_the_study_keeps_earlier_results_and_writes_the_completed_figure
         std::fs::read(full.join("notes.txt")).unwrap(),
         b"the user's file"
     );
-    assert_eq!(names(&full).len(), 2 * 7 + 3, "{:?}", names(&full));
+    // Seven figures and the comparison's, each as SVG and PNG; summary.json, report.html and
+    // the user's notes.txt.
+    assert_eq!(names(&full).len(), 2 * (7 + 1) + 3, "{:?}", names(&full));
     for (n, _) in top_level(&full) {
         if n != "notes.txt" {
             assert_complete(&full.join(n));
@@ -268,7 +270,7 @@ fn sigint_during_the_study_keeps_earlier_results_and_writes_the_completed_figure
                     for n in &written {
                         assert_complete(&sub.join(n));
                     }
-                    let figures = number_before(&err, " of 7 figures were rendered");
+                    let figures = number_before(&err, " of 8 figures were rendered");
                     let images = written
                         .iter()
                         .filter(|n| n.ends_with(".svg") || n.ends_with(".png"))
@@ -277,7 +279,7 @@ fn sigint_during_the_study_keeps_earlier_results_and_writes_the_completed_figure
                     assert!(written.contains(&"summary.json".to_string()), "{case}");
                     if written.contains(&"report.html".to_string()) {
                         // Stopped between the last file and the commit: all were complete.
-                        assert_eq!(figures, 7, "{case}");
+                        assert_eq!(figures, 8, "{case}");
                     } else {
                         assert!(err.contains("not produced: "), "{case}");
                     }

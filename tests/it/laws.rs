@@ -30,8 +30,9 @@ fn band_after(s: &[f64], step: f64, from: f64) -> f64 {
 }
 
 /// Finite-time reaching, then a band that shrinks as h^2: halving h divides it by 4, where a
-/// first-order sliding mode's band would only halve (Levant 2007). Measured: bands 2.3e-7,
-/// 5.7e-8, 1.4e-8 for h = 2e-4, 1e-4, 5e-5 s, ratios 4.05 and 4.02; reached at 0.038 s.
+/// first-order sliding mode's band would only halve (Levant 2007). Measured with the gains
+/// derived from L = 10 V/s (k2 = 20.8 V/s): bands 1.76e-6, 4.38e-7, 1.09e-7 for h = 2e-4,
+/// 1e-4, 5e-5 s, ratios 4.01 and 4.01; reached at 0.038 s.
 #[test]
 fn super_twisting_reaches_the_surface_and_stays_in_an_h_squared_band() {
     let runs: Vec<(Vec<f64>, f64)> = [2e-4, 1e-4, 5e-5]
@@ -202,8 +203,12 @@ fn design_json_reports_the_gains_and_the_lqr_design() {
     );
     let st = &j["super_twisting"];
     assert_eq!(st["k1"], 3.0);
-    assert_eq!(st["k2"].as_f64().unwrap(), 1.1 * 4.0);
-    assert_eq!(st["source"], "levant-rule");
+    // k1 = 1.5 sqrt(L) = 3; k2 = 1.1 (L + 2 L^2 / k1^2), 10 % above the sufficient bound.
+    let bound = 4.0 + 2.0 * 4.0 * (4.0 / 9.0);
+    assert_eq!(st["sufficient_k2"].as_f64().unwrap(), bound);
+    assert_eq!(st["k2"].as_f64().unwrap(), 1.1 * bound);
+    assert_eq!(st["source"], "sufficient-condition");
+    assert_eq!(st["satisfies_sufficient_condition"], true);
     assert_eq!(st["k2_exceeds_rate_bound"], true);
     assert!(j.get("lqr").is_none());
     let j = design_json(
@@ -211,6 +216,7 @@ fn design_json_reports_the_gains_and_the_lqr_design() {
     );
     assert_eq!(j["super_twisting"]["source"], "given");
     assert_eq!(j["super_twisting"]["k2_exceeds_rate_bound"], false);
+    assert_eq!(j["super_twisting"]["satisfies_sufficient_condition"], false);
     let j = design_json("[control]\nlaw = \"lqr\"\n");
     let l = &j["lqr"];
     let n = j["n_states"].as_u64().unwrap() as usize;

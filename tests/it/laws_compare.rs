@@ -103,6 +103,13 @@ fn the_comparison_is_the_single_runs_and_the_sweep() {
         .find(|s| s.label.starts_with("sign leaves the axis at t = "))
         .expect("a mark where law 1 leaves the axis");
     assert!(mark.y[0] == lo || mark.y[0] == hi);
+    // Law 1's line is drawn up to its exit and no further (after it, its diverging oscillation
+    // would swing back through the panel as lines across it): only its last point is outside.
+    let line = series.iter().find(|s| s.label == "sign").unwrap();
+    let (last, before) = line.y.split_last().unwrap();
+    assert!(!(lo..=hi).contains(last), "{last}");
+    assert!(before.iter().all(|y| (lo..=hi).contains(y)));
+    assert_eq!(*line.x.last().unwrap(), mark.x[0]);
     // The nominal panels, where no law diverges, keep their automatic range.
     assert!(fig.panels[0].y_range.is_none());
 }

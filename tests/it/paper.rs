@@ -264,7 +264,7 @@ fn the_study_writes_every_figure_and_the_report() {
         text.lines().last().unwrap(),
         format!("report: {}", out.join("report.html").display())
     );
-    for stem in STEMS {
+    for stem in STEMS.iter().chain(&["compare"]) {
         let svg = std::fs::read_to_string(out.join(format!("{stem}.svg"))).unwrap();
         assert!(svg.len() > 1000 && svg.contains("<svg"), "{stem}.svg");
         let png = std::fs::read(out.join(format!("{stem}.png"))).unwrap();
@@ -277,7 +277,8 @@ fn the_study_writes_every_figure_and_the_report() {
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names.len(), 2 * STEMS.len() + 2, "{names:?}");
+    // The study's figures, the comparison's, summary.json and report.html.
+    assert_eq!(names.len(), 2 * (STEMS.len() + 1) + 2, "{names:?}");
 
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"));
@@ -326,6 +327,27 @@ fn the_study_writes_every_figure_and_the_report() {
     assert!(json["design"]["canonical_condition"].as_f64().unwrap() > 1e8);
     let fig4 = runs.iter().find(|r| r["file"] == "fig4.toml").unwrap();
     assert_eq!(fig4["diverged"], true);
+
+    // The laws compared: the section, and the numbers of `flexlink compare` on Fig. 2's file.
+    assert_eq!(html.matches("<h2>The laws compared</h2>").count(), 1);
+    let laws = json["comparison"]["laws"].as_array().unwrap();
+    let names: Vec<&str> = laws.iter().map(|l| l["law"].as_str().unwrap()).collect();
+    assert_eq!(names, ["sign", "switching-gain", "super-twisting", "lqr"]);
+    let s = flexlink::scenario::Scenario::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/fig2.toml"
+    )))
+    .unwrap();
+    let alone = flexlink::study::compare::compare(&s, None, None).unwrap();
+    assert_eq!(
+        json["comparison"],
+        serde_json::to_value(&alone.comparison).unwrap(),
+        "the report's comparison is flexlink compare's on scenarios/fig2.toml"
+    );
+    for l in &alone.comparison.laws {
+        let row = format!("<th scope=\"row\">{}</th>", l.law);
+        assert!(html.contains(&row), "{}", l.law);
+    }
 }
 
 /// Every shipped scenario file is embedded in the study (and identical to what is embedded),

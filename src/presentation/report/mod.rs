@@ -10,9 +10,9 @@
 
 use std::fmt::Write;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::figure::Rendered;
-use crate::study::paper::Study;
+use crate::study::paper::{Study, BASE, COMPARE_STEM};
 
 mod compare;
 mod design;
@@ -40,6 +40,7 @@ pub(crate) fn paper_report(st: &Study, figs: &[Rendered]) -> Result<String> {
     o.push_str(&model::model(st)?);
     o.push_str(&design::design(st));
     o.push_str(&figures::figures(st, figs)?);
+    o.push_str(&comparison(st, figs)?);
     o.push_str(&notes::notes(st)?);
     o.push_str(&files(st));
     o.push_str("</main>\n</body>\n</html>\n");
@@ -67,10 +68,28 @@ fn head() -> String {
     o
 }
 
+/// The section "The laws compared": the comparison on Fig. 2's scenario, with its figure
+/// (`compare.svg`) inline.
+fn comparison(st: &Study, figs: &[Rendered]) -> Result<String> {
+    let svg = figs
+        .iter()
+        .find(|f| f.stem == COMPARE_STEM)
+        .ok_or_else(|| Error::Output {
+            what: "report.html".into(),
+            detail: format!("the figure {COMPARE_STEM}.svg was not rendered"),
+        })?;
+    let mut o = compare::compare_section(&st.comparison.comparison, &svg.svg);
+    o.push_str(&p(&format!(
+        "These runs are those of `flexlink compare scenarios/{BASE}` (its defaults: {} Monte Carlo samples per law, seed {}); the figure is also {COMPARE_STEM}.svg and {COMPARE_STEM}.png, the numbers are under `comparison` in summary.json.",
+        st.comparison.comparison.samples_per_law, st.comparison.comparison.seed
+    )));
+    Ok(o)
+}
+
 /// The Files section: what the directory holds and how to reproduce each run.
 fn files(st: &Study) -> String {
     let mut o = String::from("<h2>Files and reproduction</h2>\n");
-    o.push_str(&p("This directory holds each figure as SVG and PNG, summary.json (every scenario's resolved parameters, poles and metrics, the design report, and the analyses above) and this page. `cargo run --release` (or `flexlink paper -o DIR`) regenerates all of it in seconds; `flexlink simulate scenarios/<file>.toml` reruns one scenario and writes its full time series."));
+    o.push_str(&p("This directory holds each figure as SVG and PNG, summary.json (every scenario's resolved parameters, poles and metrics, the design report, the analyses and the comparison above) and this page. `cargo run --release` (or `flexlink paper -o DIR`) regenerates all of it in seconds; `flexlink simulate scenarios/<file>.toml` reruns one scenario and writes its full time series."));
     let rows: Vec<Vec<String>> = st
         .runs
         .iter()

@@ -19,6 +19,12 @@ fn page() -> String {
                     .into(),
             png: Vec::new(),
         })
+        .chain(std::iter::once(Rendered {
+            stem: COMPARE_STEM,
+            title: "the laws compared".into(),
+            svg: "<svg viewBox=\"0 0 1 1\"></svg>".into(),
+            png: Vec::new(),
+        }))
         .collect();
     paper_report(st, &figs).unwrap()
 }

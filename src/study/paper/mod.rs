@@ -15,8 +15,9 @@
 //! | `fig6.svg/png` | Fig. 6: perturbed plant, law 2, M = 0.001: the same four panels as Fig. 5 |
 //! | `fig4_designs.svg/png` | docs/paper-notes.md, note 10: Fig. 4's run for the default design (diverges) and for `mode_frequency_scale = [1.0, 0.6]` (bounded), with the roots of `c_i + Delta a_i` |
 //! | `fig6_gain.svg/png` | docs/paper-notes.md, note 7: law 2's switching amplitude `M + sum delta_(i-1) abs(X_i)` over the Fig. 6 run, against Fig. 5's constant M = 1 |
+//! | `compare.svg/png` | every law (1, 2, super-twisting, LQR) on Fig. 2's scenario: nominal, the paper's perturbation and the rig loop, overlaid ([`crate::study::compare`], the same as `flexlink compare scenarios/fig2.toml`) |
 //! | `summary.json` | every scenario's resolved parameters, poles and metrics; the design report once; the analyses |
-//! | `report.html` | one self-contained page: parameters, model, design, each figure with its metrics and a verdict, the reading notes |
+//! | `report.html` | one self-contained page: parameters, model, design, each figure with its metrics and a verdict, the laws compared, the reading notes |
 //!
 //! # Choices where the paper is silent (docs/paper-notes.md, notes 8-10)
 //!
@@ -66,6 +67,7 @@ use crate::error::{Error, Result};
 use crate::pipeline::{run_scenario, ScenarioRun};
 use crate::scenario::Scenario;
 use crate::sim::{Metrics, Run};
+use crate::study::compare::{self, ComparisonRuns};
 use crate::summary::DesignReport;
 
 mod analyses;
@@ -85,6 +87,8 @@ pub(crate) use summary::summary;
 /// The scenario whose design the study shares (all figures but `fig4_fast_design`'s) and whose
 /// parameters the report lists: Fig. 2's.
 pub(crate) const BASE: &str = "fig2.toml";
+/// The file stem of the comparison's figure (`compare.svg/png`, as `flexlink compare` names it).
+pub const COMPARE_STEM: &str = "compare";
 /// The scenario that carries the paper's perturbation of Figs. 4-6: Fig. 4's.
 pub(crate) const PERTURBED: &str = "fig4.toml";
 
@@ -136,6 +140,9 @@ pub struct Study {
     pub(crate) findings: Findings,
     /// One per figure, in the order the figures are written.
     pub verdicts: Vec<Verdict>,
+    /// Every law on Fig. 2's scenario, side by side ([`crate::study::compare`]): the report's
+    /// section "The laws compared" and `compare.svg/png`.
+    pub(crate) comparison: ComparisonRuns,
 }
 
 impl Study {
@@ -192,6 +199,10 @@ pub fn run_study(progress: &mut dyn FnMut(&str) -> Result<()>) -> Result<Study> 
     let (convergence, exact_frequencies_hz) = analyses::convergence(&base.scenario)?;
     let findings = analyses::findings(base)?;
     progress("model checks (items 1-6, 8, 11)")?;
+    // The comparison's defaults: its Monte Carlo sample count and seed, on Fig. 2's scenario,
+    // so that `flexlink compare scenarios/fig2.toml` gives the same numbers.
+    let comparison = compare::compare(&base.scenario, None, None)?;
+    progress("the laws compared")?;
     let mut study = Study {
         design,
         runs,
@@ -201,6 +212,7 @@ pub fn run_study(progress: &mut dyn FnMut(&str) -> Result<()>) -> Result<Study> 
         exact_frequencies_hz,
         findings,
         verdicts: Vec::new(),
+        comparison,
     };
     study.verdicts = figures::verdicts(&study)?;
     Ok(study)

@@ -7,6 +7,7 @@ use super::{ConvergenceRow, Findings, GainTrace, RobustnessCheck, Study, Verdict
 use crate::error::Result;
 use crate::scenario::Scenario;
 use crate::sim::Metrics;
+use crate::study::compare::Comparison;
 use crate::summary::DesignReport;
 
 /// One scenario in `summary.json`.
@@ -58,6 +59,8 @@ pub(crate) struct StudySummary<'a> {
     pub(crate) exact_frequencies_hz: &'a [f64],
     /// Notes 1-6, 8.
     pub(crate) findings: &'a Findings,
+    /// The laws compared on Fig. 2's scenario (the numbers of `flexlink compare`'s `compare.json`).
+    pub(crate) comparison: &'a Comparison,
 }
 
 /// The `summary.json` content of a study.
@@ -104,6 +107,7 @@ pub(crate) fn summary(st: &Study) -> Result<StudySummary<'_>> {
         convergence: &st.convergence,
         exact_frequencies_hz: &st.exact_frequencies_hz,
         findings: &st.findings,
+        comparison: &st.comparison.comparison,
     })
 }
 
