@@ -100,16 +100,10 @@ pub(super) fn panels(st: &Study) -> Result<Figure> {
             0.5 * g.gain.min(g.comparison_gain),
             300.0 * g.comparison_gain.max(g.gain),
         ),
-        Panel::xy(
-            "(b) the terms δ_(i−1)|X_i| of (a), X = P⁻¹x the canonical state, log scale",
-            "time t [s]",
-            "term [V]",
-            terms,
-        )
-        .with_log_y(),
+        terms_panel(terms),
     ];
     Ok(Figure::new("Law 2 is law 1 with a state-dependent gain (reading note 7)", panels)
-        .with_size(1200, 900)
+        .with_size(1200, 1100)
         .with_caption(format!(
             "scenarios/{}: law 2's term K X with k_i = δ_(i−1) sign(X_i s) equals (Σ δ_(i−1)|X_i|) sign(s), so u = u_eq + (M + Σ δ_(i−1)|X_i|) sign(s): law 1 with the gain of eq. 36 (δ_i = {}|a_i|; {} recorded states, one every {} ms).",
             g.file,
@@ -117,6 +111,32 @@ pub(super) fn panels(st: &Study) -> Result<Figure> {
             n_t,
             short(r6.scenario.output.every as f64 * r6.scenario.simulation.step * 1e3),
         )))
+}
+
+/// Panel (b). Five terms cross every corner of their own range (the noisy small ones fill the
+/// bottom, the large ones start at the top left), so the range gets four decades of head room
+/// above the largest term: the legend's place, at the top right, where the decayed terms are
+/// far below it.
+fn terms_panel(terms: Vec<Series>) -> Panel {
+    let (lo, hi) = terms
+        .iter()
+        .flat_map(|s| s.y.iter().copied())
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .fold((f64::INFINITY, 0.0_f64), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    let panel = Panel::xy(
+        "(b) the terms δ_(i−1)|X_i| of (a), X = P⁻¹x the canonical state, log scale",
+        "time t [s]",
+        "term [V]",
+        terms,
+    )
+    .with_log_y();
+    if lo < hi {
+        panel.with_y_range(lo, 1e4 * hi)
+    } else {
+        panel
+    }
 }
 
 /// Why law 2's amplitude is this gain; the gain's statistics and the cross-check.
