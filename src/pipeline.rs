@@ -9,9 +9,12 @@ use crate::error::{Error, Result};
 use crate::linalg::c2d;
 use crate::physics::{exact_frequencies, Plant};
 use crate::scenario::{LawKind, Scenario};
-use crate::sim::engine::{simulate_with_metrics, MetricScratch, StreamedRun};
+use crate::sim::engine::{
+    simulate_blocks, simulate_with_metrics, MetricScratch, Sink, StreamedRun,
+};
 use crate::sim::rig::{
-    simulate_rig, DesignOutputs, RigMetrics, RigPlant, RigSettings, RigTrace, Sensors,
+    simulate_rig, simulate_rig_blocks, DesignOutputs, RigMetrics, RigPlant, RigSettings, RigTrace,
+    Sensors,
 };
 use crate::sim::{
     apply_coefficient_change, simulate, MetricSettings, Metrics, Run, SimPlant, SimSettings,
@@ -159,30 +162,39 @@ pub(crate) struct RigSample {
 
 /// Runs the rig's loop of rig scenario `s` on its design `d` and plant `plant` (which a sweep
 /// may share between samples) for its metrics: the same operations as [`run_scenario`], so the
-/// metrics are the same bits, without the recorded states (the signals the metrics read are
-/// kept for the run's duration).
+/// metrics are the same bits, and no signal is kept (the metrics are computed as the run
+/// proceeds).
 pub(crate) fn run_rig_sample(s: &Scenario, d: &Designed, plant: &RigPlant) -> Result<RigSample> {
     let settings = SimSettings {
         record_every: usize::MAX,
-        ..sim_settings(s, true)
+        ..sim_settings(s, false)
     };
-    let (run, rig) = run_rig_on(s, d, plant, settings)?;
-    let metrics = crate::sim::metrics::compute(&run.signals(), &metric_settings(s))?;
+    let (run, rig, _) = run_rig_blocks(s, d, plant, settings, &mut |_| Ok(()))?;
     Ok(RigSample {
         diverged: run.diverged,
         diverged_at: run.diverged_at,
-        metrics,
-        rig: rig.metrics,
+        metrics: run.metrics,
+        rig,
     })
 }
 
-/// Runs the rig's loop of a rig scenario on its design and the plant `plant`.
-fn run_rig_on(
+/// The rig's sensors, estimator and controller of scenario `s` on its design `d` and plant
+/// `plant`, and its timing, handed to `f` with the outputs of the design model and the number
+/// of measurement channels; with the estimator's name.
+fn with_rig<T>(
     s: &Scenario,
     d: &Designed,
     plant: &RigPlant,
     settings: SimSettings,
-) -> Result<(Run, RigOutcome)> {
+    f: impl FnOnce(
+        &mut Sensors,
+        &mut AnyEstimator,
+        &mut Controller<AnyLaw>,
+        DesignOutputs,
+        usize,
+        &RigSettings,
+    ) -> Result<T>,
+) -> Result<(T, &'static str)> {
     let sensor_spec = s.sensors.unwrap_or_default();
     let mut sensors = Sensors::new(sensor_spec, plant);
     let Some(design) = &d.estimator else {
@@ -201,8 +213,7 @@ fn run_rig_on(
         dac_resolution: s.actuator.dac_resolution,
         voltage_limit: s.actuator.voltage_limit,
     };
-    let out = simulate_rig(
-        plant,
+    let out = f(
         &mut sensors,
         &mut estimator,
         &mut ctl,
@@ -213,16 +224,57 @@ fn run_rig_on(
         sensor_spec.channels().len(),
         &rig,
     )?;
+    Ok((out, estimator.name()))
+}
+
+/// Runs the rig's loop of a rig scenario on its design and the plant `plant`.
+fn run_rig_on(
+    s: &Scenario,
+    d: &Designed,
+    plant: &RigPlant,
+    settings: SimSettings,
+) -> Result<(Run, RigOutcome)> {
+    let (out, estimator) = with_rig(
+        s,
+        d,
+        plant,
+        settings,
+        |sensors, est, ctl, outputs, ch, rig| {
+            simulate_rig(plant, sensors, est, ctl, outputs, ch, rig)
+        },
+    )?;
     Ok((
         out.run,
         RigOutcome {
-            estimator: estimator.name(),
+            estimator,
             trace: out.trace,
             metrics: out.metrics,
             plant_states: plant.n_states(),
             plant_length: plant.length,
         },
     ))
+}
+
+/// Runs the rig's loop of a rig scenario on its design and the plant `plant`, its signals
+/// handed to `sink` in blocks ([`simulate_rig_blocks`]); with the estimator's name.
+fn run_rig_blocks(
+    s: &Scenario,
+    d: &Designed,
+    plant: &RigPlant,
+    settings: SimSettings,
+    sink: &mut Sink<'_>,
+) -> Result<(StreamedRun, RigMetrics, &'static str)> {
+    let ms = metric_settings(s);
+    let ((run, rig), estimator) = with_rig(
+        s,
+        d,
+        plant,
+        settings,
+        |sensors, est, ctl, outputs, ch, rig| {
+            simulate_rig_blocks(plant, sensors, est, ctl, outputs, ch, rig, &ms, sink)
+        },
+    )?;
+    Ok((run, rig, estimator))
 }
 
 /// The simulated plant: `[arm]`/`[motor]` with `[plant.arm]`/`[plant.motor]` applied, then the
@@ -450,24 +502,12 @@ pub struct ScenarioMetrics {
 pub fn run_scenario_metrics(s: &Scenario, interruptible: bool) -> Result<ScenarioMetrics> {
     let designed = design(s)?;
     if s.is_rig() {
-        // The rig's loop keeps its signals and computes the metrics from them.
-        let r = run_designed(s, designed, interruptible)?;
-        let rig = r.rig.map(|o| o.metrics);
-        return Ok(ScenarioMetrics {
-            law: r.law,
-            built_law: r.built_law,
-            designed: r.designed,
-            run: StreamedRun {
-                samples: r.run.samples,
-                diverged: r.run.diverged,
-                diverged_at: r.run.diverged_at,
-                t_end: r.run.t_end,
-                z_end: r.run.z_end,
-                x_end: r.run.x_end,
-                metrics: r.metrics,
-            },
-            rig,
-        });
+        // The rig's loop computes its metrics as it proceeds, its blocks handed to no one.
+        let settings = SimSettings {
+            record_every: usize::MAX,
+            ..sim_settings(s, false)
+        };
+        return prepare(s, designed)?.run_blocks(s, settings, interruptible, &mut |_| Ok(()));
     }
     let plant = sim_plant(s)?;
     let mut ctl = build_controller(s, &designed)?;
@@ -492,4 +532,101 @@ pub fn run_scenario_metrics(s: &Scenario, interruptible: bool) -> Result<Scenari
         run,
         rig: None,
     })
+}
+
+/// The plant a prepared run simulates.
+#[derive(Debug, Clone)]
+enum RunPlant {
+    Paper(SimPlant),
+    Rig(RigPlant),
+}
+
+/// A scenario ready to run: its design and the plant it simulates, built, so that what the
+/// output needs to know before the run (the number of states, the arm's length) is known.
+#[derive(Debug, Clone)]
+pub struct PreparedRun {
+    designed: Designed,
+    plant: RunPlant,
+}
+
+/// Builds the plant scenario `s` simulates on its design `designed` (the paper's loop or the
+/// rig's, [`Scenario::is_rig`]).
+pub fn prepare(s: &Scenario, designed: Designed) -> Result<PreparedRun> {
+    let plant = if s.is_rig() {
+        RunPlant::Rig(rig_plant(s, &designed)?)
+    } else {
+        RunPlant::Paper(sim_plant(s)?)
+    };
+    Ok(PreparedRun { designed, plant })
+}
+
+impl PreparedRun {
+    /// The design.
+    pub fn designed(&self) -> &Designed {
+        &self.designed
+    }
+
+    /// Whether it runs the rig's loop.
+    pub fn is_rig(&self) -> bool {
+        matches!(self.plant, RunPlant::Rig(_))
+    }
+
+    /// Number of states of the recorded states: the design model's for the paper's loop
+    /// (which simulates a plant of the same structure), the simulated plant's for the rig.
+    pub fn recorded_states(&self) -> usize {
+        match &self.plant {
+            RunPlant::Paper(_) => self.designed.plant.n_states(),
+            RunPlant::Rig(p) => p.n_states(),
+        }
+    }
+
+    /// The arm length the tip is computed with (`tip = L theta + deflection`), m: the design
+    /// model's for the paper's loop, the simulated plant's for the rig.
+    pub fn tip_length(&self) -> f64 {
+        match &self.plant {
+            RunPlant::Paper(_) => self.designed.plant.arm.length,
+            RunPlant::Rig(p) => p.length,
+        }
+    }
+
+    /// Runs the scenario `s` (the one it was prepared from) with `settings` (and
+    /// `interruptible`), computing the metrics as the run proceeds (the same bits as
+    /// [`run_scenario`] and [`run_scenario_metrics`]) and handing its signals to `sink` in
+    /// [`Block`](crate::sim::engine::Block)s, with the rig's columns for the rig's loop
+    /// ([`simulate_blocks`], [`simulate_rig_blocks`]): nothing grows with the run's length.
+    ///
+    /// Errors: those of the run and of the sink.
+    pub fn run_blocks(
+        self,
+        s: &Scenario,
+        settings: SimSettings,
+        interruptible: bool,
+        sink: &mut Sink<'_>,
+    ) -> Result<ScenarioMetrics> {
+        let settings = SimSettings {
+            interruptible,
+            ..settings
+        };
+        let Self { designed, plant } = self;
+        let built_law = build_law(s, &designed)?;
+        let law = crate::control::ControlLaw::name(&built_law);
+        let (run, rig) = match &plant {
+            RunPlant::Rig(p) => {
+                let (run, rig, _) = run_rig_blocks(s, &designed, p, settings, sink)?;
+                (run, Some(rig))
+            }
+            RunPlant::Paper(p) => {
+                let mut ctl = build_controller(s, &designed)?;
+                let run = simulate_blocks(p, &mut ctl, &settings, &metric_settings(s), sink)?;
+                (run, None)
+            }
+        };
+        Ok(ScenarioMetrics {
+            designed,
+            law,
+            built_law,
+            run,
+            rig,
+        })
+    }
 }

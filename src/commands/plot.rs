@@ -1,6 +1,7 @@
 //! `flexlink plot DIR`: the figure and the page of a run, drawn again from the files
-//! `flexlink simulate` wrote (`timeseries.csv` and `summary.json`); and the writing of both,
-//! which `simulate` shares.
+//! `flexlink simulate` wrote (`timeseries.csv`, read a row at a time through the same
+//! envelopes as the run's, and `summary.json`); and the writing of both, which `simulate`
+//! shares.
 
 use std::path::Path;
 
@@ -13,18 +14,20 @@ use crate::output::atomic::Staging;
 use crate::output::lock::OutputLock;
 use crate::presentation::plot::{render_png, render_svg};
 use crate::presentation::report::run_page;
-use crate::sim::rig::RigTrace;
-use crate::study::run::{run_figure, RigSignals, Trace};
+use crate::study::run::RunPlot;
 
 /// The stem of the run's figure files.
 pub const RUN_FIGURE: &str = "run";
 
 /// Renders the run's figure and page into `stage`: `run.svg`, `run.png`, `run.html`.
-pub(crate) fn write_run_figures(stage: &mut Staging, trace: &Trace, summary: &Value) -> Result<()> {
-    let h = controller_period(summary)?;
+pub(crate) fn write_run_figures(
+    stage: &mut Staging,
+    plot: &RunPlot,
+    summary: &Value,
+) -> Result<()> {
     let name = summary["scenario"]["name"].as_str().unwrap_or("a scenario");
     let law = summary["law"].as_str().unwrap_or("?");
-    let fig = run_figure(trace, h, &format!("{name}: law {law}"))?;
+    let fig = plot.figure(&format!("{name}: law {law}"))?;
     let rendered = Rendered {
         stem: RUN_FIGURE,
         title: fig.title.clone(),
@@ -51,10 +54,25 @@ fn controller_period(summary: &Value) -> Result<f64> {
         })
 }
 
-/// Reads the columns the figure needs from `timeseries.csv`; each time is put back on the
-/// controller's grid, `t_k = k h` with `k = round(t / h)` (the CSV rounds it to 15 digits), so
-/// the figure is drawn at the times the run had.
-fn read_trace(path: &Path, h: f64, summary: &Value) -> Result<Trace> {
+/// The number of samples the summary's scenario plans, `round(duration / h)`.
+fn planned_samples(summary: &Value, h: f64) -> Result<usize> {
+    let duration = summary["scenario"]["simulation"]["duration"]
+        .as_f64()
+        .ok_or_else(|| {
+            Error::invalid(
+                "summary.json",
+                "scenario.simulation.duration",
+                "is missing or not a number",
+            )
+        })?;
+    crate::sim::engine::sample_count(h, duration).map_err(|e| e.within("summary.json"))
+}
+
+/// Feeds the rows of `timeseries.csv` to the figure's envelopes, one at a time (its memory
+/// does not grow with the file); each time is put back on the controller's grid, `t_k = k h`
+/// with `k = round(t / h)` (the CSV rounds it to 15 digits), so the figure is drawn at the
+/// times the run had.
+fn read_plot(path: &Path, h: f64, summary: &Value) -> Result<RunPlot> {
     let bad = |detail: String| Error::Output {
         what: path.display().to_string(),
         detail,
@@ -69,56 +87,45 @@ fn read_trace(path: &Path, h: f64, summary: &Value) -> Result<Trace> {
             .position(|h| h == name)
             .ok_or_else(|| bad(format!("has no column `{name}` (a timeseries.csv of flexlink simulate has t, theta, theta_ref, deflection, u, s)")))?;
     }
-    // A rig run's columns, read when all four are there.
-    let rig_names = ["theta_measured", "strain", "theta_hat", "tip_hat"];
+    // A rig run's columns, read when all three the figure draws are there.
+    let rig_names = ["theta_measured", "theta_hat", "tip_hat"];
     let rig_at: Option<Vec<usize>> = rig_names
         .iter()
         .map(|name| header.iter().position(|h| h == *name))
         .collect();
-    let mut rig_cols: [Vec<f64>; 4] = Default::default();
-    let mut cols: [Vec<f64>; 6] = Default::default();
-    for (line, rec) in r.records().enumerate() {
-        let rec = rec.map_err(|e| bad(e.to_string()))?;
+    let length = match rig_at {
+        Some(_) => Some(arm_length(summary)?),
+        None => None,
+    };
+    let mut plot = RunPlot::new(h, planned_samples(summary, h)?, length);
+    let mut rec = csv::StringRecord::new();
+    let mut line = 1;
+    let mut values = [0.0; 9];
+    loop {
+        match r.read_record(&mut rec) {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err(e) => return Err(bad(e.to_string())),
+        }
+        line += 1;
         let wanted = at
             .iter()
             .zip(names)
             .chain(rig_at.iter().flatten().zip(rig_names));
-        for (col, (&i, name)) in cols.iter_mut().chain(rig_cols.iter_mut()).zip(wanted) {
+        for (v, (&i, name)) in values.iter_mut().zip(wanted) {
             let cell = rec.get(i).unwrap_or("");
-            let v: f64 = cell.parse().map_err(|_| {
+            *v = cell.parse().map_err(|_| {
                 bad(format!(
-                    "row {}: column `{name}` holds `{cell}`, not a number",
-                    line + 2
+                    "row {line}: column `{name}` holds `{cell}`, not a number"
                 ))
             })?;
-            col.push(v);
         }
+        let [t, theta, theta_ref, deflection, u, s, measured, theta_hat, tip_hat] = values;
+        let t = (t / h).round() * h;
+        let rig = rig_at.is_some().then_some([measured, theta_hat, tip_hat]);
+        plot.push(t, [theta, theta_ref, deflection, u, s], rig);
     }
-    let [t, theta, theta_ref, deflection, u, s] = cols;
-    let t = t.iter().map(|t| (t / h).round() * h).collect();
-    Ok(Trace {
-        t,
-        theta,
-        theta_ref,
-        deflection,
-        u,
-        s,
-        rig: match rig_at {
-            Some(_) => {
-                let [theta_measured, strain, theta_hat, tip_hat] = rig_cols;
-                Some(RigSignals {
-                    trace: RigTrace {
-                        theta_measured,
-                        strain,
-                        theta_hat,
-                        tip_hat,
-                    },
-                    length: arm_length(summary)?,
-                })
-            }
-            None => None,
-        },
-    })
+    Ok(plot)
 }
 
 /// The simulated arm's length L of the summary's scenario, m: `[plant.arm]` laid over `[arm]`.
@@ -149,9 +156,9 @@ pub fn plot(dir: &Path) -> Result<Printed> {
     })?;
     let lock = OutputLock::acquire(dir)?;
     let h = controller_period(&summary)?;
-    let trace = read_trace(&dir.join("timeseries.csv"), h, &summary)?;
+    let plot = read_plot(&dir.join("timeseries.csv"), h, &summary)?;
     let mut stage = Staging::with_lock(lock)?;
-    write_run_figures(&mut stage, &trace, &summary)?;
+    write_run_figures(&mut stage, &plot, &summary)?;
     let mut stdout = String::new();
     for f in stage.commit()? {
         stdout.push_str(&format!("wrote {}\n", f.display()));

@@ -12,15 +12,20 @@ use crate::output::failpoint::fail_point;
 use crate::output::json::to_json;
 use crate::output::lock::OutputLock;
 use crate::pipeline;
-use crate::presentation::{tables, timeseries};
+use crate::presentation::tables;
+use crate::presentation::timeseries::TimeseriesWriter;
 use crate::scenario::Scenario;
-use crate::study::run::Trace;
+use crate::study::run::RunPlot;
 use crate::summary::RunSummary;
 
 /// `flexlink simulate SCENARIO -o OUT [--summary-only] [--no-plots]`.
 ///
 /// `--summary-only` keeps no signals, so it writes neither the figure nor the page;
-/// `--no-plots` writes the CSV and the summary without them.
+/// `--no-plots` writes the CSV and the summary without them. A full run writes its CSV and
+/// gathers its figure's envelopes as it proceeds ([`PreparedRun::run_blocks`]): its memory
+/// does not grow with its length, and the disk is the limit.
+///
+/// [`PreparedRun::run_blocks`]: crate::pipeline::PreparedRun::run_blocks
 ///
 /// An interrupt stops the run (within [`SimSettings::interruptible`]'s polling interval) and
 /// nothing is written: a part of a run is not a result.
@@ -56,34 +61,62 @@ pub fn simulate(path: &Path, out: &Path, summary_only: bool, no_plots: bool) -> 
         line = tables::run_line(&summary);
     } else {
         let designed = pipeline::design(&s).map_err(with_origin)?;
-        let r = pipeline::run_designed(&s, designed, true)
-            .map_err(nothing)
-            .map_err(with_origin)?;
-        warnings = conditioning_warnings(&s, &r.designed);
-        if interrupted() {
-            return Err(stopped_after(&s, "its metrics were computed", out));
-        }
+        let prepared = pipeline::prepare(&s, designed).map_err(with_origin)?;
+        // The files are written as the run proceeds: the staging holds them until the commit,
+        // so a failure or an interrupt leaves `out` as it was.
         stage = Staging::with_lock(lock)?;
         let (_, file) = stage.create("timeseries.csv")?;
-        let written = timeseries::write_timeseries(InterruptibleWriter::new(file), &r);
+        let h = s.simulation.step;
+        let samples = crate::sim::engine::sample_count(h, s.simulation.duration)?;
+        let mut csv = TimeseriesWriter::new(
+            InterruptibleWriter::new(file),
+            prepared.recorded_states(),
+            prepared.is_rig(),
+            prepared.tip_length(),
+            h,
+        )?;
+        let rig_length = prepared.is_rig().then(|| prepared.tip_length());
+        let mut plot = (!no_plots).then(|| RunPlot::new(h, samples, rig_length));
+        let settings = pipeline::sim_settings(&s, false);
+        let mut simulated = 0;
+        let ran = prepared.run_blocks(&s, settings, true, &mut |b| {
+            simulated = b.start + b.len();
+            csv.write_block(b)?;
+            if let Some(p) = &mut plot {
+                p.push_block(b);
+            }
+            Ok(())
+        });
+        let r = match ran {
+            // The CSV's writer saw the interrupt before the loop did: worded as the loop's.
+            Err(e) if interrupted() && !matches!(e, Error::Interrupted { .. }) => {
+                return Err(nothing(Error::Interrupted {
+                    completed: format!(
+                        "the simulation stopped at t = {} s of {} s ({simulated} of {samples} \
+                         steps)",
+                        crate::format::six_digits(simulated as f64 * h),
+                        crate::format::six_digits(samples as f64 * h)
+                    ),
+                }))
+            }
+            r => r.map_err(nothing).map_err(with_origin)?,
+        };
+        let written = csv.finish();
         if interrupted() {
             return Err(stopped_after(&s, "timeseries.csv was being written", out));
         }
         written?;
-        let summary = RunSummary::new(&s, &r);
+        warnings = conditioning_warnings(&s, &r.designed);
+        let summary = RunSummary::from_metrics(&s, &r);
         let json = to_json(&summary)?;
         stage.write("summary.json", json.as_bytes())?;
-        if !no_plots {
+        if let Some(plot) = &plot {
             let value: serde_json::Value =
                 serde_json::from_str(&json).map_err(|e| Error::Output {
                     what: "summary.json".into(),
                     detail: e.to_string(),
                 })?;
-            let trace = match &r.rig {
-                Some(o) => Trace::of_rig_run(&r.run, &o.trace, o.plant_length),
-                None => Trace::of_run(&r.run),
-            };
-            super::plot::write_run_figures(&mut stage, &trace, &value)?;
+            super::plot::write_run_figures(&mut stage, plot, &value)?;
         }
         line = tables::run_line(&summary);
     }

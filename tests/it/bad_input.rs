@@ -214,26 +214,22 @@ fn a_run_failing_while_it_writes_leaves_the_earlier_outputs_as_they_were() {
     );
 }
 
-/// A run whose signals do not fit in memory is refused before it starts, with the bytes it
-/// needs and what to change, instead of the process being aborted by the allocator (or killed
-/// by the system while it fills them). An address-space limit (`ulimit -v`, 2 GB) stands for a
-/// small machine: 1e8 steps need 4.8 GB of signals. An earlier result stays as it was. The
-/// same run with `--summary-only` keeps no signals (its metrics are computed as it proceeds,
-/// in fixed memory), so it runs within the limit.
+/// A run whose signals would not fit in memory streams within it: an address-space limit
+/// (`ulimit -v`, 2 GB) stands for a small machine, where 1e8 steps would need 4.8 GB of
+/// signals. The full run writes its CSV and figures as it proceeds (its memory does not grow
+/// with its length), with the summary of `--summary-only`, byte for byte. (Before the CSV was
+/// streamed, this run was refused for memory.)
 #[cfg(target_os = "linux")]
 #[test]
-fn a_run_too_large_for_memory_is_refused_with_what_it_needs() {
+fn a_run_longer_than_memory_would_hold_streams_within_it() {
     let dir = tempfile::tempdir().unwrap();
     let scenario = dir.path().join("long.toml");
     std::fs::write(
         &scenario,
-        "[simulation]\nduration = 100.0\nstep = 1e-6\n[output]\nevery = 10\n",
+        "[simulation]\nduration = 100.0\nstep = 1e-6\n[output]\nevery = 1000000\n",
     )
     .unwrap();
-    let out_dir = dir.path().join("out");
-    std::fs::create_dir(&out_dir).unwrap();
-    std::fs::write(out_dir.join("summary.json"), b"earlier").unwrap();
-    let run = |summary_only: bool| {
+    let run = |summary_only: bool, out_dir: &Path| {
         Command::new("sh")
             .arg("-c")
             .arg(r#"ulimit -v 2000000 && exec "$@""#)
@@ -245,39 +241,25 @@ fn a_run_too_large_for_memory_is_refused_with_what_it_needs() {
             .output()
             .unwrap()
     };
-    {
-        let out = run(false);
+    let (full, short) = (dir.path().join("full"), dir.path().join("short"));
+    for (only, out_dir) in [(false, &full), (true, &short)] {
+        let out = run(only, out_dir);
         let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{err}");
-        assert!(
-            !err.contains("panicked") && !err.contains("memory allocation"),
-            "{err}"
-        );
-        // 5 signals, and 1e8 / 10 + 1 recorded states of 6 values and an 8-byte index.
-        let bytes = format!(
-            "{} bytes",
-            5 * 8 * 100_000_000_u64 + 10_000_001 * (6 * 8 + 8)
-        );
-        for fragment in [
-            "100000000 steps of 1e-6 s",
-            &bytes,
-            "GB",
-            "simulation.duration",
-            "simulation.step",
-        ] {
-            assert!(err.contains(fragment), "{fragment:?} missing from: {err}");
-        }
-        assert_eq!(
-            std::fs::read(out_dir.join("summary.json")).unwrap(),
-            b"earlier"
-        );
+        assert_eq!(out.status.code(), Some(0), "{err}");
     }
-    let out = run(true);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(0), "{err}");
-    let summary: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out_dir.join("summary.json")).unwrap()).unwrap();
+    let summary = std::fs::read(full.join("summary.json")).unwrap();
+    assert_eq!(summary, std::fs::read(short.join("summary.json")).unwrap());
+    let summary: serde_json::Value = serde_json::from_slice(&summary).unwrap();
     assert_eq!(summary["steps"], 100_000_000, "{summary}");
+    // The header and one row per 1e6 steps.
+    let csv = std::fs::read_to_string(full.join("timeseries.csv")).unwrap();
+    assert_eq!(
+        csv.lines().count(),
+        1 + 100,
+        "{}",
+        &csv[..200.min(csv.len())]
+    );
+    assert!(full.join("run.png").is_file() && full.join("run.html").is_file());
 }
 
 /// `flexlink sweep` on a scenario without `[sweep]` is refused, naming the section, instead of

@@ -17,4 +17,5 @@ mod rig_study;
 mod run_figures;
 mod simulate_cli;
 mod simulation;
+mod streaming;
 mod sweep;

@@ -10,6 +10,16 @@ use crate::interrupt::interrupted;
 /// What the loop does with each accepted sample.
 pub(super) trait Recorder<const N: usize> {
     fn record(&mut self, k: usize, x: &[f64; N], c: &ControlOutput);
+
+    /// Whether the recorder may ask the loop to stop early ([`stop`](Self::stop)); the loop
+    /// then runs in chunks of [`POLL_EVERY`] steps, as an interruptible one does.
+    const CAN_STOP: bool = false;
+
+    /// Whether the loop must stop (a sink the recorder hands the signals to has failed);
+    /// looked at every [`POLL_EVERY`] steps when [`CAN_STOP`](Self::CAN_STOP).
+    fn stop(&self) -> bool {
+        false
+    }
 }
 
 /// How a loop ended.
@@ -197,7 +207,7 @@ pub(super) fn closed_loop_body<
     let mut k = 0;
     let mut diverged_at = None;
     'run: while k < samples {
-        let chunk_end = if interruptible {
+        let chunk_end = if interruptible || K::CAN_STOP {
             samples.min(k + POLL_EVERY)
         } else {
             samples
@@ -213,6 +223,9 @@ pub(super) fn closed_loop_body<
             z += h * (c.theta_ref - x[0]);
             x = zoh.next(&x, c.u);
             k += 1;
+        }
+        if K::CAN_STOP && rec.stop() {
+            break 'run;
         }
         if interruptible && k < samples && interrupted() {
             return Err(Error::Interrupted {

@@ -16,11 +16,11 @@
 //! # Implementation
 //!
 //! `kernel` is the loop; `recorded` keeps a run's signals, `streamed` summarises a run by its
-//! metrics as it proceeds, `stepper` drives the loop from outside, and `reference` gives it
+//! metrics as it proceeds, `block` hands its signals on in blocks of fixed size as it proceeds, `stepper` drives the loop from outside, and `reference` gives it
 //! `theta_r(t_k)`.
 //!
 //! One loop serves every entry point ([`simulate`], [`simulate_with_reference`],
-//! [`simulate_with_metrics`], [`Stepper`]):
+//! [`simulate_with_metrics`], [`simulate_blocks`], [`Stepper`]):
 //! it is monomorphised over the state size (2 to 24) so that the state, `Ad` and `bd` are
 //! arrays the compiler unrolls, the controller's gains are copied into arrays of the same size
 //! (a kernel of [`Controller`]), and nothing is allocated per step. Each row of the update is
@@ -51,6 +51,7 @@ use crate::control::{ControlLaw, ReferenceSpec};
 use crate::error::{Error, Result};
 use crate::linalg::Discrete;
 
+mod block;
 mod kernel;
 mod recorded;
 mod reference;
@@ -59,9 +60,12 @@ mod streamed;
 #[cfg(test)]
 mod tests;
 
+use block::run_blocks;
 use recorded::run_recorded;
 use streamed::run_streamed;
 
+pub(crate) use block::Blocks;
+pub use block::{Block, Sink, BLOCK_SAMPLES};
 pub use kernel::force_baseline_loop;
 #[cfg(target_arch = "x86_64")]
 pub(crate) use kernel::wide_vectors;
@@ -323,5 +327,37 @@ pub fn simulate_with_metrics<L: ControlLaw>(
         metric_settings,
         reference,
         scratch
+    )
+}
+
+/// Runs the closed loop from rest, computes its [`Metrics`] on the fly as
+/// [`simulate_with_metrics`] does (the same bits), and hands its signals to `sink` in
+/// [`Block`]s of [`BLOCK_SAMPLES`] as they are produced: the path of a full `flexlink
+/// simulate`, whose memory does not grow with the run's length.
+///
+/// Each block holds every sample's signals and every `settings.record_every`-th full state;
+/// the last one may be shorter. If `sink` fails, no further block is handed on, the loop
+/// stops within 65,536 steps and the run returns the sink's first error.
+/// `settings.keep_signals` is ignored.
+///
+/// Errors: as [`simulate_with_metrics`], and the sink's.
+pub fn simulate_blocks<L: ControlLaw>(
+    plant: &SimPlant,
+    controller: &mut Controller<L>,
+    settings: &SimSettings,
+    metric_settings: &MetricSettings,
+    sink: &mut Sink<'_>,
+) -> Result<StreamedRun> {
+    let n = plant.discrete.ad.nrows();
+    check_step(plant, settings)?;
+    metric_settings.validate()?;
+    by_size!(
+        n,
+        run_blocks,
+        plant,
+        controller,
+        settings,
+        metric_settings,
+        sink
     )
 }

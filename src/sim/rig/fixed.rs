@@ -13,10 +13,7 @@
 //! on every plant of 1 to 10 modes (4 to 23 states) with at least the design's states. Other
 //! sizes, and more than [`MAX_CHANNELS`] measurement channels, run the loop on slices.
 
-use super::run::{
-    actuate, deflections, estimation_errors, interrupted_error, record, Job, LoopEnd, MetricSums,
-    StepRecord, POLL_EVERY,
-};
+use super::run::{interrupted_error, Job, LoopEnd, MetricSums, Period, RigRecorder, POLL_EVERY};
 use crate::control::estimator::{Estimator, Measurement, ObserverKernel, MAX_CHANNELS};
 use crate::control::ControlLaw;
 use crate::error::{Error, Result};
@@ -24,7 +21,9 @@ use crate::interrupt::interrupted;
 use crate::linalg::Discrete;
 
 /// Runs `job` with fixed sizes if they are among those compiled, else `None`.
-pub(super) fn try_run<L: ControlLaw, E: Estimator>(job: &mut Job<L, E>) -> Option<Result<LoopEnd>> {
+pub(super) fn try_run<L: ControlLaw, E: Estimator, K: RigRecorder>(
+    job: &mut Job<L, E, K>,
+) -> Option<Result<LoopEnd>> {
     if job.channels > MAX_CHANNELS {
         return None;
     }
@@ -34,7 +33,7 @@ pub(super) fn try_run<L: ControlLaw, E: Estimator>(job: &mut Job<L, E>) -> Optio
         ($nd:literal: $($np:literal)*) => {
             if nd == $nd {
                 return match np {
-                    $($np => Some(dispatch::<$np, $nd, L, E>(job)),)*
+                    $($np => Some(dispatch::<$np, $nd, L, E, K>(job)),)*
                     _ => None,
                 };
             }
@@ -47,16 +46,16 @@ pub(super) fn try_run<L: ControlLaw, E: Estimator>(job: &mut Job<L, E>) -> Optio
     None
 }
 
-fn dispatch<const NP: usize, const ND: usize, L: ControlLaw, E: Estimator>(
-    job: &mut Job<L, E>,
+fn dispatch<const NP: usize, const ND: usize, L: ControlLaw, E: Estimator, K: RigRecorder>(
+    job: &mut Job<L, E, K>,
 ) -> Result<LoopEnd> {
     #[cfg(target_arch = "x86_64")]
     if crate::sim::engine::wide_vectors() {
         // SAFETY: `wide_vectors` checked at run time that the processor supports AVX2, the
         // only requirement of `body_avx2`.
-        return unsafe { body_avx2::<NP, ND, L, E>(job) };
+        return unsafe { body_avx2::<NP, ND, L, E, K>(job) };
     }
-    body::<NP, ND, L, E>(job)
+    body::<NP, ND, L, E, K>(job)
 }
 
 /// [`body`] compiled for AVX2.
@@ -65,10 +64,16 @@ fn dispatch<const NP: usize, const ND: usize, L: ControlLaw, E: Estimator>(
 /// The processor must support AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn body_avx2<const NP: usize, const ND: usize, L: ControlLaw, E: Estimator>(
-    job: &mut Job<L, E>,
+unsafe fn body_avx2<
+    const NP: usize,
+    const ND: usize,
+    L: ControlLaw,
+    E: Estimator,
+    K: RigRecorder,
+>(
+    job: &mut Job<L, E, K>,
 ) -> Result<LoopEnd> {
-    body::<NP, ND, L, E>(job)
+    body::<NP, ND, L, E, K>(job)
 }
 
 /// The plant's ZOH matrices as arrays, `Ad` by columns.
@@ -122,8 +127,8 @@ fn project<const NP: usize, const ND: usize>(t: &[[f64; ND]; NP], x: &[f64; NP])
 }
 
 #[inline(always)]
-fn body<const NP: usize, const ND: usize, L: ControlLaw, E: Estimator>(
-    job: &mut Job<L, E>,
+fn body<const NP: usize, const ND: usize, L: ControlLaw, E: Estimator, K: RigRecorder>(
+    job: &mut Job<L, E, K>,
 ) -> Result<LoopEnd> {
     let Job {
         plant,
@@ -136,15 +141,13 @@ fn body<const NP: usize, const ND: usize, L: ControlLaw, E: Estimator>(
         samples,
         unmodelled,
         z0,
-        run,
-        trace,
+        rec,
     } = job;
     let (plant, samples, channels) = (*plant, *samples, *channels);
     let st = &settings.sim;
     let h = st.step;
     let m = settings.substeps;
     let periods = samples.div_ceil(m);
-    let every = st.record_every.max(1);
     let zoh = Zoh::<NP>::new(&plant.discrete);
     let mut t = [[0.0; ND]; NP];
     for (j, column) in t.iter_mut().enumerate() {
@@ -165,6 +168,14 @@ fn body<const NP: usize, const ND: usize, L: ControlLaw, E: Estimator>(
         )
     })?;
     let big_h = m as f64 * h;
+    let period = Period {
+        plant,
+        design,
+        unmodelled,
+        settings,
+        reference: &reference,
+        samples,
+    };
     let mut x = [0.0; NP];
     let mut xd = [0.0; ND];
     let mut xh = [0.0; ND];
@@ -176,8 +187,13 @@ fn body<const NP: usize, const ND: usize, L: ControlLaw, E: Estimator>(
     let mut done = 0;
     let mut diverged_at = None;
     for k in 0..periods {
-        if st.interruptible && k > 0 && k.is_multiple_of(POLL_EVERY) && interrupted() {
-            return Err(interrupted_error(done, samples, h));
+        if k > 0 && k.is_multiple_of(POLL_EVERY) {
+            if st.interruptible && interrupted() {
+                return Err(interrupted_error(done, samples, h));
+            }
+            if rec.stop() {
+                break;
+            }
         }
         let i0 = k * m;
         let tk = i0 as f64 * h;
@@ -206,35 +222,18 @@ fn body<const NP: usize, const ND: usize, L: ControlLaw, E: Estimator>(
             diverged_at = Some(tk);
             break;
         }
-        let u = actuate(settings, c.u);
-        let applied = if settings.delay { u_prev } else { u };
-        u_prev = u;
-        let (e_theta, e_tip, tip_hat) = estimation_errors(plant, design, &x, &xh);
-        sums.sample(e_theta, e_tip);
-        for s in 0..m.min(samples - i0) {
-            let i = i0 + s;
-            let (d, du) = deflections(&plant.tip_shape, unmodelled, &x);
-            sums.step(du);
-            if st.keep_signals {
-                let theta_ref = if s == 0 {
-                    c.theta_ref
-                } else {
-                    reference.eval(i as f64 * h).theta
-                };
-                let rec = StepRecord {
-                    theta_ref,
-                    deflection: d,
-                    applied,
-                    s: c.s,
-                    reading,
-                    theta_hat: xh[0],
-                    tip_hat,
-                };
-                record(run, trace, every, i, &x, &rec);
-            }
-            x = zoh.next(&x, applied);
-            done = i + 1;
-        }
+        let (applied, steps_done) = period.finish(
+            i0,
+            &c,
+            reading,
+            &xh,
+            &mut x,
+            &mut u_prev,
+            &mut sums,
+            &mut **rec,
+            |x, u| *x = zoh.next(x, u),
+        );
+        done = steps_done;
         z += big_h * (c.theta_ref - xh[0]);
         match &mut observer {
             Some(o) => o.predict(applied),

@@ -17,6 +17,7 @@ pub mod sensors;
 
 pub use plant::{projection, RigPlant};
 pub use run::{
-    force_slice_loop, simulate_rig, DesignOutputs, RigMetrics, RigRun, RigSettings, RigTrace,
+    force_slice_loop, simulate_rig, simulate_rig_blocks, DesignOutputs, RigMetrics, RigRun,
+    RigSettings, RigTrace,
 };
 pub use sensors::{Channel, Reading, SensorSpec, Sensors};

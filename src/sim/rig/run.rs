@@ -40,11 +40,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::plant::RigPlant;
 use super::sensors::{Reading, Sensors};
+use crate::control::controller::ControlOutput;
 use crate::control::estimator::{Estimator, Measurement};
-use crate::control::{ControlLaw, Controller};
+use crate::control::{ControlLaw, Controller, ReferenceSpec};
 use crate::error::{Error, Result};
 use crate::interrupt::interrupted;
-use crate::sim::engine::sample_count;
+use crate::sim::engine::{sample_count, Blocks, Sink, StreamedRun};
+use crate::sim::metrics::{MetricAccumulator, MetricSettings};
 use crate::sim::{InitialIntegral, Run, SimSettings};
 
 /// The rig's timing and actuation.
@@ -200,41 +202,7 @@ pub fn simulate_rig<L: ControlLaw, E: Estimator>(
     let st = &settings.sim;
     let h = st.step;
     let np = plant.n_states();
-    let nd = plant.projection.nrows();
-    if controller.n_states() != nd || design.tip_shape.len() + 1 > nd {
-        return Err(Error::invalid(
-            "controller",
-            controller.n_states(),
-            format!("must be designed for the {nd} states of the design model"),
-        ));
-    }
-    if (plant.discrete.step - h).abs() > 1e-15 * h {
-        return Err(Error::invalid(
-            "simulation.step",
-            h,
-            format!(
-                "must equal the step the plant was discretised at ({})",
-                plant.discrete.step
-            ),
-        ));
-    }
-    let m = settings.substeps;
-    if m == 0 {
-        return Err(Error::invalid(
-            "simulation.controller_period",
-            0,
-            "must be at least one plant step",
-        ));
-    }
-    if let Some(r) = settings.dac_resolution {
-        if !(r.is_finite() && r > 0.0) {
-            return Err(Error::invalid(
-                "actuator.dac_resolution",
-                r,
-                "must be finite and > 0",
-            ));
-        }
-    }
+    check(plant, controller, design, settings)?;
     let samples = sample_count(h, st.duration)?;
     let every = st.record_every.max(1);
 
@@ -270,7 +238,153 @@ pub fn simulate_rig<L: ControlLaw, E: Estimator>(
             .try_reserve_exact(records)
             .map_err(|_| fail())?;
     }
+    let mut rec = FullRecorder {
+        run: &mut run,
+        trace: &mut trace,
+        every,
+        keep: st.keep_signals,
+    };
+    let end = run_with(
+        plant, sensors, estimator, controller, design, channels, settings, samples, &mut rec,
+    )?;
+    let LoopEnd {
+        done,
+        diverged_at,
+        z,
+        x,
+        sums,
+    } = end;
+    let periods_done = done.div_ceil(settings.substeps);
+    run.samples = done;
+    run.diverged = diverged_at.is_some();
+    run.diverged_at = diverged_at;
+    run.t_end = done as f64 * h;
+    run.z_end = z;
+    run.x_end = x;
+    Ok(RigRun {
+        run,
+        trace,
+        metrics: sums.metrics(periods_done, done),
+    })
+}
 
+/// As [`simulate_rig`], with the paper's metrics computed on the fly (the same bits as
+/// [`metrics::compute`](crate::sim::metrics::compute) on the recorded signals) and the signals
+/// handed to `sink` in [`Block`](crate::sim::engine::Block)s of [`BLOCK_SAMPLES`](crate::sim::engine::BLOCK_SAMPLES) as
+/// they are produced, with the rig's columns and every `record_every`-th state of the plant:
+/// nothing grows with the run's length. If `sink` fails, no further block is handed on, the
+/// loop stops within 65,536 controller periods and the run returns the sink's first error.
+/// `settings.sim.keep_signals` is ignored.
+///
+/// Errors: as [`simulate_rig`] (without the memory), invalid metric settings, and the sink's.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_rig_blocks<L: ControlLaw, E: Estimator>(
+    plant: &RigPlant,
+    sensors: &mut Sensors,
+    estimator: &mut E,
+    controller: &mut Controller<L>,
+    design: DesignOutputs,
+    channels: usize,
+    settings: &RigSettings,
+    metric_settings: &MetricSettings,
+    sink: &mut Sink<'_>,
+) -> Result<(StreamedRun, RigMetrics)> {
+    let st = &settings.sim;
+    let h = st.step;
+    check(plant, controller, design, settings)?;
+    metric_settings.validate()?;
+    let samples = sample_count(h, st.duration)?;
+    let mut acc = MetricAccumulator::new(h, metric_settings)?;
+    let mut blocks = Blocks::new(plant.n_states(), st.record_every, true, &mut acc, sink);
+    let end = run_with(
+        plant,
+        sensors,
+        estimator,
+        controller,
+        design,
+        channels,
+        settings,
+        samples,
+        &mut blocks,
+    )?;
+    blocks.finish()?;
+    let metrics = acc.finish();
+    let periods_done = end.done.div_ceil(settings.substeps);
+    Ok((
+        StreamedRun {
+            samples: end.done,
+            diverged: end.diverged_at.is_some(),
+            diverged_at: end.diverged_at,
+            t_end: end.done as f64 * h,
+            z_end: end.z,
+            x_end: end.x,
+            metrics,
+        },
+        end.sums.metrics(periods_done, end.done),
+    ))
+}
+
+/// The checks of [`simulate_rig`] before the run.
+fn check<L: ControlLaw>(
+    plant: &RigPlant,
+    controller: &Controller<L>,
+    design: DesignOutputs,
+    settings: &RigSettings,
+) -> Result<()> {
+    let h = settings.sim.step;
+    let nd = plant.projection.nrows();
+    if controller.n_states() != nd || design.tip_shape.len() + 1 > nd {
+        return Err(Error::invalid(
+            "controller",
+            controller.n_states(),
+            format!("must be designed for the {nd} states of the design model"),
+        ));
+    }
+    if (plant.discrete.step - h).abs() > 1e-15 * h {
+        return Err(Error::invalid(
+            "simulation.step",
+            h,
+            format!(
+                "must equal the step the plant was discretised at ({})",
+                plant.discrete.step
+            ),
+        ));
+    }
+    if settings.substeps == 0 {
+        return Err(Error::invalid(
+            "simulation.controller_period",
+            0,
+            "must be at least one plant step",
+        ));
+    }
+    if let Some(r) = settings.dac_resolution {
+        if !(r.is_finite() && r > 0.0) {
+            return Err(Error::invalid(
+                "actuator.dac_resolution",
+                r,
+                "must be finite and > 0",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The loop of a checked run of `samples` plant steps, recorded by `rec`: on fixed sizes where
+/// they are compiled, else on slices.
+#[allow(clippy::too_many_arguments)]
+fn run_with<L: ControlLaw, E: Estimator, K: RigRecorder>(
+    plant: &RigPlant,
+    sensors: &mut Sensors,
+    estimator: &mut E,
+    controller: &mut Controller<L>,
+    design: DesignOutputs,
+    channels: usize,
+    settings: &RigSettings,
+    samples: usize,
+    rec: &mut K,
+) -> Result<LoopEnd> {
+    let st = &settings.sim;
+    let nd = plant.projection.nrows();
     // The tip deflection of the part of the plant's state that T x_p does not represent,
     // per flexible coordinate of the plant: phi_p(L) - sum_i phi_d,i(L) T_(q_i, q_j).
     let unmodelled: Vec<f64> = (0..plant.n_modes)
@@ -298,37 +412,17 @@ pub fn simulate_rig<L: ControlLaw, E: Estimator>(
         samples,
         unmodelled: &unmodelled,
         z0,
-        run: &mut run,
-        trace: &mut trace,
+        rec,
     };
     let fixed = if SLICE_LOOP_ONLY.load(Ordering::Relaxed) {
         None
     } else {
         super::fixed::try_run(&mut job)
     };
-    let end = match fixed {
-        Some(end) => end?,
-        None => generic_loop(&mut job)?,
-    };
-    let LoopEnd {
-        done,
-        diverged_at,
-        z,
-        x,
-        sums,
-    } = end;
-    let periods_done = done.div_ceil(m);
-    run.samples = done;
-    run.diverged = diverged_at.is_some();
-    run.diverged_at = diverged_at;
-    run.t_end = done as f64 * h;
-    run.z_end = z;
-    run.x_end = x;
-    Ok(RigRun {
-        run,
-        trace,
-        metrics: sums.metrics(periods_done, done),
-    })
+    match fixed {
+        Some(end) => end,
+        None => generic_loop(&mut job),
+    }
 }
 
 static SLICE_LOOP_ONLY: AtomicBool = AtomicBool::new(false);
@@ -342,7 +436,7 @@ pub fn force_slice_loop(slices: bool) -> bool {
 
 /// What both loops (the fixed-size one of [`fixed`](super::fixed) and [`generic_loop`]) are
 /// given.
-pub(super) struct Job<'a, L, E> {
+pub(super) struct Job<'a, L, E, K> {
     pub(super) plant: &'a RigPlant,
     pub(super) sensors: &'a mut Sensors,
     pub(super) estimator: &'a mut E,
@@ -355,8 +449,8 @@ pub(super) struct Job<'a, L, E> {
     pub(super) unmodelled: &'a [f64],
     /// The integral state at t = 0.
     pub(super) z0: f64,
-    pub(super) run: &'a mut Run,
-    pub(super) trace: &'a mut RigTrace,
+    /// What is done with each plant step's signals.
+    pub(super) rec: &'a mut K,
 }
 
 /// How a loop ended.
@@ -451,28 +545,147 @@ pub(super) struct StepRecord {
     pub(super) tip_hat: f64,
 }
 
-/// Records plant step `i` (its state `x`) into the pre-sized signals.
-#[inline(always)]
-pub(super) fn record(
-    run: &mut Run,
-    trace: &mut RigTrace,
+/// What a rig loop does with each plant step's signals.
+pub(super) trait RigRecorder {
+    /// Whether it takes the signals at all (the loop skips computing them otherwise).
+    fn wants_signals(&self) -> bool;
+
+    /// Plant step `i` (its state `x`, its signals `r`).
+    fn record(&mut self, i: usize, x: &[f64], r: &StepRecord);
+
+    /// Whether the loop must stop (a sink has failed); looked at every [`POLL_EVERY`]
+    /// controller periods.
+    fn stop(&self) -> bool;
+}
+
+/// Records the signals of a [`RigRun`] into its pre-sized buffers (if `keep`).
+struct FullRecorder<'a> {
+    run: &'a mut Run,
+    trace: &'a mut RigTrace,
     every: usize,
-    i: usize,
-    x: &[f64],
-    r: &StepRecord,
-) {
-    run.theta.push(x[0]);
-    run.theta_ref.push(r.theta_ref);
-    run.deflection.push(r.deflection);
-    run.u.push(r.applied);
-    run.s.push(r.s);
-    trace.theta_measured.push(r.reading.theta);
-    trace.strain.push(r.reading.strain);
-    trace.theta_hat.push(r.theta_hat);
-    trace.tip_hat.push(r.tip_hat);
-    if i.is_multiple_of(every) {
-        run.state_index.push(i);
-        run.states.extend_from_slice(x);
+    keep: bool,
+}
+
+impl RigRecorder for FullRecorder<'_> {
+    #[inline(always)]
+    fn wants_signals(&self) -> bool {
+        self.keep
+    }
+
+    #[inline(always)]
+    fn record(&mut self, i: usize, x: &[f64], r: &StepRecord) {
+        let (run, trace) = (&mut *self.run, &mut *self.trace);
+        run.theta.push(x[0]);
+        run.theta_ref.push(r.theta_ref);
+        run.deflection.push(r.deflection);
+        run.u.push(r.applied);
+        run.s.push(r.s);
+        trace.theta_measured.push(r.reading.theta);
+        trace.strain.push(r.reading.strain);
+        trace.theta_hat.push(r.theta_hat);
+        trace.tip_hat.push(r.tip_hat);
+        if i.is_multiple_of(self.every) {
+            run.state_index.push(i);
+            run.states.extend_from_slice(x);
+        }
+    }
+
+    #[inline(always)]
+    fn stop(&self) -> bool {
+        false
+    }
+}
+
+impl RigRecorder for Blocks<'_, '_> {
+    #[inline(always)]
+    fn wants_signals(&self) -> bool {
+        true
+    }
+
+    #[inline(always)]
+    fn record(&mut self, i: usize, x: &[f64], r: &StepRecord) {
+        self.push_rig(
+            i,
+            x,
+            [x[0], r.theta_ref, r.deflection, r.applied, r.s],
+            [r.reading.theta, r.reading.strain, r.theta_hat, r.tip_hat],
+        );
+    }
+
+    #[inline(always)]
+    fn stop(&self) -> bool {
+        self.failed()
+    }
+}
+
+/// What both loops know of a controller period once the controller's output is computed.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Period<'a> {
+    pub(super) plant: &'a RigPlant,
+    pub(super) design: &'a DesignOutputs<'a>,
+    pub(super) unmodelled: &'a [f64],
+    pub(super) settings: &'a RigSettings,
+    pub(super) reference: &'a ReferenceSpec,
+    pub(super) samples: usize,
+}
+
+impl Period<'_> {
+    /// The rest of controller period `k` (from plant step `i0 = k m`) after the controller's
+    /// output `c`, computed from the estimate `xh` of the state `x` and the `reading`: the
+    /// DAC and the delay, the estimation errors, then the plant steps to the next period, each
+    /// recorded and propagated by `advance` (`x <- Ad x + bd u`). `u_prev` is the DAC's last
+    /// output; returns the input applied and the plant steps done.
+    ///
+    /// The one per-step body of both loops (fixed sizes and slices), so that both perform the
+    /// same operations in the same order.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub(super) fn finish<X: AsRef<[f64]>, K: RigRecorder>(
+        &self,
+        i0: usize,
+        c: &ControlOutput,
+        reading: Reading,
+        xh: &[f64],
+        x: &mut X,
+        u_prev: &mut f64,
+        sums: &mut MetricSums,
+        rec: &mut K,
+        mut advance: impl FnMut(&mut X, f64),
+    ) -> (f64, usize) {
+        let (plant, settings) = (self.plant, self.settings);
+        let h = settings.sim.step;
+        let m = settings.substeps;
+        let u = actuate(settings, c.u);
+        let applied = if settings.delay { *u_prev } else { u };
+        *u_prev = u;
+        let (e_theta, e_tip, tip_hat) = estimation_errors(plant, self.design, x.as_ref(), xh);
+        sums.sample(e_theta, e_tip);
+        let mut done = i0;
+        for s in 0..m.min(self.samples - i0) {
+            let i = i0 + s;
+            let (d, du) = deflections(&plant.tip_shape, self.unmodelled, x.as_ref());
+            sums.step(du);
+            if rec.wants_signals() {
+                let theta_ref = if s == 0 {
+                    c.theta_ref
+                } else {
+                    self.reference.eval(i as f64 * h).theta
+                };
+                let r = StepRecord {
+                    theta_ref,
+                    deflection: d,
+                    applied,
+                    s: c.s,
+                    reading,
+                    theta_hat: xh[0],
+                    tip_hat,
+                };
+                rec.record(i, x.as_ref(), &r);
+            }
+            advance(x, applied);
+            done = i + 1;
+        }
+        (applied, done)
     }
 }
 
@@ -488,7 +701,9 @@ pub(super) fn interrupted_error(done: usize, samples: usize, h: f64) -> Error {
 }
 
 /// The loop on slices, for any sizes (see the [module documentation](self)).
-fn generic_loop<L: ControlLaw, E: Estimator>(job: &mut Job<L, E>) -> Result<LoopEnd> {
+fn generic_loop<L: ControlLaw, E: Estimator, K: RigRecorder>(
+    job: &mut Job<L, E, K>,
+) -> Result<LoopEnd> {
     let Job {
         plant,
         sensors,
@@ -500,15 +715,13 @@ fn generic_loop<L: ControlLaw, E: Estimator>(job: &mut Job<L, E>) -> Result<Loop
         samples,
         unmodelled,
         z0,
-        run,
-        trace,
+        rec,
     } = job;
     let (plant, samples, channels) = (*plant, *samples, *channels);
     let st = &settings.sim;
     let h = st.step;
     let m = settings.substeps;
     let periods = samples.div_ceil(m);
-    let every = st.record_every.max(1);
     let np = plant.n_states();
     let nd = plant.projection.nrows();
     // Pre-sized buffers: nothing below allocates.
@@ -523,14 +736,27 @@ fn generic_loop<L: ControlLaw, E: Estimator>(job: &mut Job<L, E>) -> Result<Loop
     let reads_state = estimator.reads_state();
     let big_h = m as f64 * h;
     let reference = *controller.reference();
+    let period = Period {
+        plant,
+        design,
+        unmodelled,
+        settings,
+        reference: &reference,
+        samples,
+    };
     let mut z = *z0;
     let mut u_prev = 0.0;
     let mut sums = MetricSums::default();
     let mut done = 0;
     let mut diverged_at = None;
     for k in 0..periods {
-        if st.interruptible && k > 0 && k.is_multiple_of(POLL_EVERY) && interrupted() {
-            return Err(interrupted_error(done, samples, h));
+        if k > 0 && k.is_multiple_of(POLL_EVERY) {
+            if st.interruptible && interrupted() {
+                return Err(interrupted_error(done, samples, h));
+            }
+            if rec.stop() {
+                break;
+            }
         }
         let i0 = k * m;
         let tk = i0 as f64 * h;
@@ -556,36 +782,21 @@ fn generic_loop<L: ControlLaw, E: Estimator>(job: &mut Job<L, E>) -> Result<Loop
             diverged_at = Some(tk);
             break;
         }
-        let u = actuate(settings, c.u);
-        let applied = if settings.delay { u_prev } else { u };
-        u_prev = u;
-        let (e_theta, e_tip, tip_hat) = estimation_errors(plant, design, &x, &xh);
-        sums.sample(e_theta, e_tip);
-        for s in 0..m.min(samples - i0) {
-            let i = i0 + s;
-            let (d, du) = deflections(&plant.tip_shape, unmodelled, &x);
-            sums.step(du);
-            if st.keep_signals {
-                let theta_ref = if s == 0 {
-                    c.theta_ref
-                } else {
-                    reference.eval(i as f64 * h).theta
-                };
-                let rec = StepRecord {
-                    theta_ref,
-                    deflection: d,
-                    applied,
-                    s: c.s,
-                    reading,
-                    theta_hat: xh[0],
-                    tip_hat,
-                };
-                record(run, trace, every, i, &x, &rec);
-            }
-            propagate(ad, bd, &x, applied, &mut next);
-            std::mem::swap(&mut x, &mut next);
-            done = i + 1;
-        }
+        let (applied, steps_done) = period.finish(
+            i0,
+            &c,
+            reading,
+            &xh,
+            &mut x,
+            &mut u_prev,
+            &mut sums,
+            &mut **rec,
+            |x, u| {
+                propagate(ad, bd, x, u, &mut next);
+                std::mem::swap(x, &mut next);
+            },
+        );
+        done = steps_done;
         z += big_h * (c.theta_ref - xh[0]);
         estimator.predict(applied);
     }
