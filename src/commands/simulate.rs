@@ -83,7 +83,7 @@ pub fn simulate(path: &Path, out: &Path, summary_only: bool, no_plots: bool) -> 
             simulated = b.start + b.len();
             csv.write_block(b)?;
             if let Some(p) = &mut plot {
-                p.push_block(b);
+                p.push_block(b)?;
             }
             Ok(())
         });

@@ -117,9 +117,10 @@ impl<W: Write> TimeseriesWriter<W> {
 
     /// Writes the block's recorded samples.
     ///
-    /// Errors: a block of another number of states or without the rig's columns the writer
-    /// was made with, and the output's.
+    /// Errors: a block that does not pass [`Block::check`], of another number of states or
+    /// without the rig's columns the writer was made with, and the output's.
     pub fn write_block(&mut self, b: &Block) -> Result<()> {
+        b.check()?;
         if b.n_states != self.n_states || (self.rig && b.rig[0].len() != b.len()) {
             return Err(Error::invalid(
                 "timeseries block",
@@ -145,7 +146,9 @@ impl<W: Write> TimeseriesWriter<W> {
             let rig = self
                 .rig
                 .then(|| [b.rig[0][i], b.rig[1][i], b.rig[2][i], b.rig[3][i]]);
-            self.row(k, v, rig, b.state(r))?;
+            // Checked above: every record has its state.
+            let state = b.state(r).unwrap_or_default();
+            self.row(k, v, rig, state)?;
         }
         Ok(())
     }

@@ -188,7 +188,10 @@ impl RunPlot {
     }
 
     /// Every sample of a run's block, at `t_k = k h`.
-    pub fn push_block(&mut self, b: &Block) {
+    ///
+    /// Errors: a block that does not pass [`Block::check`].
+    pub fn push_block(&mut self, b: &Block) -> Result<()> {
+        b.check()?;
         let rig = !b.rig[0].is_empty();
         for i in 0..b.len() {
             let t = (b.start + i) as f64 * self.step;
@@ -196,6 +199,7 @@ impl RunPlot {
             let r = rig.then(|| [b.rig[0][i], b.rig[2][i], b.rig[3][i]]);
             self.push(t, v, r);
         }
+        Ok(())
     }
 
     /// The capacities of every buffer it holds, fixed when it is made (a test checks that a

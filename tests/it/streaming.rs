@@ -132,7 +132,7 @@ fn a_long_streamed_run_keeps_fixed_buffers() {
                 assert_eq!(*first.get_or_insert(c), c, "a block's buffer grew");
                 assert!(b.len() <= BLOCK_SAMPLES);
                 count += 1;
-                plot.push_block(b);
+                plot.push_block(b)?;
                 w.write_block(b)
             })
             .unwrap();
@@ -254,4 +254,55 @@ fn plot_draws_long_and_diverged_runs_again_byte_for_byte() {
             "{text}"
         );
     }
+}
+
+/// A block built by hand that no run would hand on is refused with what does not fit, by the
+/// writer and by the figure, instead of a panic on an index.
+#[test]
+fn a_malformed_block_is_refused_with_its_sizes() {
+    let good = || {
+        let mut b = Block::new(2, 1, false);
+        b.start = 10;
+        for v in [
+            &mut b.theta,
+            &mut b.theta_ref,
+            &mut b.deflection,
+            &mut b.u,
+            &mut b.s,
+        ] {
+            v.extend([0.1, 0.2, 0.3]);
+        }
+        b.state_index.extend([10, 11, 12]);
+        b.states.extend([0.0; 6]);
+        b
+    };
+    let mut w = TimeseriesWriter::new(Vec::new(), 2, false, 0.5, 1e-3).unwrap();
+    w.write_block(&good()).unwrap();
+    let mut short_u = good();
+    short_u.u.pop();
+    let mut before_start = good();
+    before_start.state_index[0] = 3;
+    let mut few_states = good();
+    few_states.states.pop();
+    let mut one_rig_column = good();
+    one_rig_column.rig[1].extend([1.0, 2.0, 3.0]);
+    for (b, words) in [
+        (short_u, ["u", "2", "3"]),
+        (before_start, ["state_index", "10", "13"]),
+        (few_states, ["states", "5", "3"]),
+        (one_rig_column, ["rig", "3", "0"]),
+    ] {
+        let e = w.write_block(&b).unwrap_err().to_string();
+        assert!(words.iter().all(|w| e.contains(w)), "{e}");
+        let mut plot = RunPlot::new(1e-3, 100, None);
+        let e = plot.push_block(&b).unwrap_err().to_string();
+        assert!(words.iter().all(|w| e.contains(w)), "{e}");
+        assert!(plot.is_empty());
+    }
+    // A block of other states than the writer's.
+    let e = w
+        .write_block(&Block::new(3, 1, false))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains('3') && e.contains('2'), "{e}");
 }

@@ -82,14 +82,64 @@ impl Block {
         self.theta.is_empty()
     }
 
-    /// Whether it carries the rig's signals.
-    pub fn is_rig(&self) -> bool {
-        self.rig[0].len() == self.theta.len() && !self.rig[0].is_empty()
+    /// Recorded state number `r` of the block (`n_states` values); `None` past the last.
+    pub fn state(&self, r: usize) -> Option<&[f64]> {
+        let n = self.n_states;
+        self.states
+            .get(r.checked_mul(n)?..r.checked_add(1)?.checked_mul(n)?)
     }
 
-    /// Recorded state number `r` of the block (`n_states` values).
-    pub fn state(&self, r: usize) -> &[f64] {
-        &self.states[r * self.n_states..(r + 1) * self.n_states]
+    /// Checks that the block is one a run hands on: every signal of `len()` samples (the rig's
+    /// four, or none), `n_states` values per recorded state, and the recorded indices inside
+    /// the block, increasing.
+    ///
+    /// Errors: [`Error::InvalidParameter`] naming the first part that does not fit, with the
+    /// sizes.
+    pub fn check(&self) -> Result<()> {
+        let n = self.len();
+        let bad = |what: &str, found: String| Err(Error::invalid("block", what.to_string(), found));
+        for (name, v) in [
+            ("theta_ref", &self.theta_ref),
+            ("deflection", &self.deflection),
+            ("u", &self.u),
+            ("s", &self.s),
+        ] {
+            if v.len() != n {
+                return bad(name, format!("has {} samples but theta has {n}", v.len()));
+            }
+        }
+        let rig = self.rig[0].len();
+        if !(rig == 0 || rig == n) || self.rig.iter().any(|v| v.len() != rig) {
+            let lens: Vec<usize> = self.rig.iter().map(Vec::len).collect();
+            return bad(
+                "rig",
+                format!("has columns of {lens:?} samples, not all 0 or all {n}"),
+            );
+        }
+        if Some(self.states.len()) != self.state_index.len().checked_mul(self.n_states) {
+            return bad(
+                "states",
+                format!(
+                    "has {} values for {} records of {} states",
+                    self.states.len(),
+                    self.state_index.len(),
+                    self.n_states
+                ),
+            );
+        }
+        let end = self.start.saturating_add(n);
+        let inside = self.state_index.iter().all(|&k| k >= self.start && k < end);
+        let increasing = self.state_index.windows(2).all(|w| w[0] < w[1]);
+        if !(inside && increasing) {
+            return bad(
+                "state_index",
+                format!(
+                    "must increase within the block's samples {}..{end}",
+                    self.start
+                ),
+            );
+        }
+        Ok(())
     }
 
     /// The capacity of each buffer: fixed for the block's life (a test checks that a run of
