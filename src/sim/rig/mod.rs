@@ -12,6 +12,7 @@
 
 mod fixed;
 pub mod plant;
+mod record;
 pub mod run;
 pub mod sensors;
 
