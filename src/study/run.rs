@@ -309,7 +309,8 @@ impl RunPlot {
         panels.push(Panel::xy(
             "sliding variable s (eq. 23)",
             "time t [s]",
-            "s",
+            // sigma_x b = 1 (eq. 29) makes u's coefficient in s' one, so s is in V s.
+            "s [V s]",
             vec![line("s", &self.s).with_color(4)],
         ));
         Ok(Figure::new(title, panels)
