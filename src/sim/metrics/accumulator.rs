@@ -1,8 +1,7 @@
 //! [`MetricAccumulator`]: the metrics of a run, fed one sample at a time in fixed memory.
 
+use super::running::{max, BlockRef, Running, BLOCK};
 use super::spectrum::Spectrum;
-use super::step_response::StepResponse;
-use super::sums::{Neumaier, SumOfSquares};
 use super::{finite, MetricSettings, Metrics};
 use crate::error::{Error, Result};
 
@@ -18,40 +17,20 @@ use crate::error::{Error, Result};
 /// samples of recorded signals.
 #[derive(Debug)]
 pub struct MetricAccumulator {
-    step: f64,
-    settings: MetricSettings,
-    /// The first sample with `t_k >= reference_settled_at` (the residual vibration's).
-    residual_from: usize,
-    n: usize,
-    last_error: f64,
+    run: Running,
+    /// The samples pushed and not yet added to `run`.
+    block: Box<Block>,
+}
 
-    errors_finite: bool,
-    max_abs_error: f64,
-    iae: Neumaier,
-    ise: Neumaier,
-
-    theta_finite: bool,
-    step_response: Option<StepResponse>,
-
-    /// The deflection before `residual_from` and from it on.
-    deflection_finite: [bool; 2],
-    max_abs_deflection: [f64; 2],
-    deflection_squares: [SumOfSquares; 2],
-
-    u_finite: bool,
-    max_abs_u: f64,
-    u_squares: SumOfSquares,
-    variation: Neumaier,
-    first_u: f64,
-    u_constant: bool,
-    previous_u: f64,
-    /// `None` where the Nyquist frequency is below the cutoff (the fraction is undefined).
-    spectrum: Option<Spectrum>,
-
-    s_finite: bool,
-    sign_changes: usize,
-    sliding: usize,
-    previous_s: f64,
+/// The samples of one block as they are pushed, signal by signal.
+#[derive(Debug)]
+struct Block {
+    len: usize,
+    theta: [f64; BLOCK],
+    theta_ref: [f64; BLOCK],
+    deflection: [f64; BLOCK],
+    u: [f64; BLOCK],
+    s: [f64; BLOCK],
 }
 
 impl MetricAccumulator {
@@ -62,36 +41,17 @@ impl MetricAccumulator {
     pub fn new(step: f64, settings: &MetricSettings) -> Result<Self> {
         check_step(step)?;
         settings.validate()?;
-        let mut acc = Self {
-            step,
-            settings: *settings,
-            residual_from: 0,
-            n: 0,
-            last_error: 0.0,
-            errors_finite: true,
-            max_abs_error: 0.0,
-            iae: Neumaier::default(),
-            ise: Neumaier::default(),
-            theta_finite: true,
-            step_response: None,
-            deflection_finite: [true; 2],
-            max_abs_deflection: [0.0; 2],
-            deflection_squares: [SumOfSquares::default(); 2],
-            u_finite: true,
-            max_abs_u: 0.0,
-            u_squares: SumOfSquares::default(),
-            variation: Neumaier::default(),
-            first_u: 0.0,
-            u_constant: true,
-            previous_u: 0.0,
-            spectrum: None,
-            s_finite: true,
-            sign_changes: 0,
-            sliding: 0,
-            previous_s: 0.0,
-        };
-        acc.start(None);
-        Ok(acc)
+        Ok(Self {
+            run: Running::new(step, settings, None),
+            block: Box::new(Block {
+                len: 0,
+                theta: [0.0; BLOCK],
+                theta_ref: [0.0; BLOCK],
+                deflection: [0.0; BLOCK],
+                u: [0.0; BLOCK],
+                s: [0.0; BLOCK],
+            }),
+        })
     }
 
     /// Starts another run, at `step` with `settings`, on the same buffers (nothing is
@@ -99,141 +59,153 @@ impl MetricAccumulator {
     pub fn reset(&mut self, step: f64, settings: &MetricSettings) -> Result<()> {
         check_step(step)?;
         settings.validate()?;
-        self.step = step;
-        self.settings = *settings;
-        let spectrum = self.spectrum.take();
-        self.start(spectrum);
+        let spectrum = self.run.spectrum.take();
+        self.run = Running::new(step, settings, spectrum);
+        self.block.len = 0;
         Ok(())
-    }
-
-    fn start(&mut self, spectrum: Option<Spectrum>) {
-        let (h, s) = (self.step, self.settings);
-        self.residual_from = first_sample_at(h, s.reference_settled_at);
-        self.n = 0;
-        self.last_error = 0.0;
-        self.errors_finite = true;
-        self.max_abs_error = 0.0;
-        self.iae = Neumaier::default();
-        self.ise = Neumaier::default();
-        self.theta_finite = true;
-        self.step_response =
-            (s.target != 0.0).then(|| StepResponse::new(s.target, s.settling_band));
-        self.deflection_finite = [true; 2];
-        self.max_abs_deflection = [0.0; 2];
-        self.deflection_squares = [SumOfSquares::default(); 2];
-        self.u_finite = true;
-        self.max_abs_u = 0.0;
-        self.u_squares = SumOfSquares::default();
-        self.variation = Neumaier::default();
-        self.first_u = 0.0;
-        self.u_constant = true;
-        self.previous_u = 0.0;
-        self.spectrum = (0.5 / h >= s.chattering_cutoff_hz).then(|| match spectrum {
-            Some(mut sp) => {
-                sp.reset(h, s.chattering_cutoff_hz);
-                sp
-            }
-            None => Spectrum::new(h, s.chattering_cutoff_hz),
-        });
-        self.s_finite = true;
-        self.sign_changes = 0;
-        self.sliding = 0;
-        self.previous_s = 0.0;
     }
 
     /// Number of samples pushed.
     pub fn samples(&self) -> usize {
-        self.n
+        self.run.n + self.block.len
     }
 
     /// Adds the next sample `k` (0, 1, 2, ... in order): the hub angle `θ_k`, the reference
     /// `θ_ref,k`, the tip deflection `d_k`, the control `u_k` and the sliding variable `s_k`.
+    ///
+    /// The sample is stored in a block of a few hundred, added to the sums when the block is
+    /// full (or at [`finish`](Self::finish)); the result is the same bits as adding each
+    /// sample as it comes.
     #[inline(always)]
     pub fn push(&mut self, theta: f64, theta_ref: f64, deflection: f64, u: f64, s: f64) {
-        let k = self.n;
-        let e = theta_ref - theta;
-        self.last_error = e;
-        self.errors_finite &= e.is_finite();
-        let abs = e.abs();
-        self.max_abs_error = max(self.max_abs_error, abs);
-        self.iae.add(abs);
-        self.ise.add(abs * abs);
-
-        self.theta_finite &= theta.is_finite();
-        if let Some(sr) = &mut self.step_response {
-            sr.push(k, theta);
+        let b = &mut *self.block;
+        let i = b.len;
+        if i < BLOCK {
+            b.theta[i] = theta;
+            b.theta_ref[i] = theta_ref;
+            b.deflection[i] = deflection;
+            b.u[i] = u;
+            b.s[i] = s;
+            b.len = i + 1;
         }
-
-        let part = usize::from(k >= self.residual_from);
-        self.deflection_finite[part] &= deflection.is_finite();
-        self.max_abs_deflection[part] = max(self.max_abs_deflection[part], deflection.abs());
-        self.deflection_squares[part].add(deflection);
-
-        self.u_finite &= u.is_finite();
-        self.max_abs_u = max(self.max_abs_u, u.abs());
-        self.u_squares.add(u);
-        self.s_finite &= s.is_finite();
-        self.sliding += usize::from(s.abs() <= self.settings.sliding_band);
-        if k == 0 {
-            self.first_u = u;
-        } else {
-            self.variation.add((u - self.previous_u).abs());
-            self.u_constant &= u == self.first_u;
-            let s0 = self.previous_s;
-            self.sign_changes += usize::from((s0 > 0.0 && s < 0.0) || (s0 < 0.0 && s > 0.0));
+        if i + 1 >= BLOCK {
+            self.flush();
         }
-        self.previous_u = u;
-        self.previous_s = s;
-        if let Some(sp) = &mut self.spectrum {
-            sp.push(u);
+    }
+
+    /// Adds the samples of five slices of one length, in order: the same bits as
+    /// [`push`](Self::push) on each sample in turn.
+    ///
+    /// Errors: [`Error::DimensionMismatch`] if a slice's length differs from that of `theta`
+    /// (nothing is added then).
+    pub fn push_slices(
+        &mut self,
+        theta: &[f64],
+        theta_ref: &[f64],
+        deflection: &[f64],
+        u: &[f64],
+        s: &[f64],
+    ) -> Result<()> {
+        let n = theta.len();
+        for (field, found) in [
+            ("theta_ref", theta_ref.len()),
+            ("deflection", deflection.len()),
+            ("u", u.len()),
+            ("s", s.len()),
+        ] {
+            if found != n {
+                return Err(Error::DimensionMismatch {
+                    field: field.to_string(),
+                    expected: n,
+                    found,
+                    why: "every slice has one entry per sample, as many as `theta`".to_string(),
+                });
+            }
         }
-        self.n = k + 1;
+        self.flush();
+        let mut from = 0;
+        while from < n {
+            let to = n.min(from + BLOCK);
+            self.run.push_block(BlockRef {
+                theta: &theta[from..to],
+                theta_ref: &theta_ref[from..to],
+                deflection: &deflection[from..to],
+                u: &u[from..to],
+                s: &s[from..to],
+            });
+            from = to;
+        }
+        Ok(())
+    }
+
+    /// Adds the stored samples to the sums.
+    #[inline(never)]
+    fn flush(&mut self) {
+        let b = &mut *self.block;
+        let len = b.len.min(BLOCK);
+        self.run.push_block(BlockRef {
+            theta: &b.theta[..len],
+            theta_ref: &b.theta_ref[..len],
+            deflection: &b.deflection[..len],
+            u: &b.u[..len],
+            s: &b.s[..len],
+        });
+        b.len = 0;
     }
 
     /// The metrics of the samples pushed so far (all `None` for none). Call it once per run:
     /// the spectral estimate adds its last segment here.
     pub fn finish(&mut self) -> Metrics {
-        let n = self.n;
+        self.flush();
+        self.run.finish()
+    }
+}
+
+impl Running {
+    /// The metrics of the samples added so far (once per run, as
+    /// [`MetricAccumulator::finish`]).
+    pub(super) fn finish(&mut self) -> Metrics {
+        let r = self;
+        let n = r.n;
         if n == 0 {
             return Metrics::default();
         }
-        let h = self.step;
+        let h = r.step;
         let duration = n as f64 * h;
         let mut m = Metrics {
-            final_error: finite(self.last_error),
+            final_error: finite(r.last_error),
             ..Metrics::default()
         };
-        if self.errors_finite {
-            m.max_abs_error = Some(self.max_abs_error);
-            m.iae = finite(h * self.iae.value());
-            m.ise = finite(h * self.ise.value());
+        if r.errors_finite {
+            m.max_abs_error = Some(r.max_abs_error);
+            m.iae = finite(h * r.iae.value());
+            m.ise = finite(h * r.ise.value());
         }
-        if let (Some(sr), true) = (&self.step_response, self.theta_finite) {
+        if let (Some(sr), true) = (&r.step_response, r.theta_finite) {
             (m.rise_time, m.settling_time, m.overshoot) = sr.finish(h);
         }
-        let [before, after] = self.deflection_finite;
+        let [before, after] = r.deflection_finite;
         if before && after {
-            let [a, b] = self.max_abs_deflection;
+            let [a, b] = r.max_abs_deflection;
             m.max_abs_deflection = Some(max(a, b));
-            let [a, b] = self.deflection_squares;
+            let [a, b] = r.deflection_squares;
             m.rms_deflection = finite(a.merged(b).rms(n));
         }
-        if self.residual_from < n && after {
-            m.residual_rms_deflection =
-                finite(self.deflection_squares[1].rms(n - self.residual_from));
+        if r.residual_from < n && after {
+            m.residual_rms_deflection = finite(r.deflection_squares[1].rms(n - r.residual_from));
         }
-        if self.u_finite {
-            m.max_abs_u = Some(self.max_abs_u);
-            m.rms_u = finite(self.u_squares.rms(n));
-            m.control_energy = finite(self.u_squares.scaled_sum(h));
-            m.total_variation_rate = finite(self.variation.value() / duration);
-            if !self.u_constant {
-                m.high_frequency_power_fraction = self.spectrum.as_mut().and_then(Spectrum::finish);
+        if r.u_finite {
+            m.max_abs_u = Some(r.max_abs_u);
+            m.rms_u = finite(r.u_squares.rms(n));
+            m.control_energy = finite(r.u_squares.scaled_sum(h));
+            m.total_variation_rate = finite(r.variation.value() / duration);
+            if !r.u_constant {
+                m.high_frequency_power_fraction = r.spectrum.as_mut().and_then(Spectrum::finish);
             }
         }
-        if self.s_finite {
-            m.sign_change_rate = finite(self.sign_changes as f64 / duration);
-            m.sliding_fraction = Some(self.sliding as f64 / n as f64);
+        if r.s_finite {
+            m.sign_change_rate = finite(r.sign_changes as f64 / duration);
+            m.sliding_fraction = Some(r.sliding as f64 / n as f64);
         }
         m.sanitized()
     }
@@ -249,35 +221,4 @@ fn check_step(step: f64) -> Result<()> {
             "must be finite and > 0",
         ))
     }
-}
-
-/// `max(m, x)` by one comparison (a NaN `x` leaves `m`: the metrics reading it are discarded
-/// by their finiteness flag).
-#[inline(always)]
-fn max(m: f64, x: f64) -> f64 {
-    if x > m {
-        x
-    } else {
-        m
-    }
-}
-
-/// The first `k` with `k h >= at` (0 for `at <= 0`), by the product `k h` itself so that it is
-/// the sample a scan would find.
-pub(super) fn first_sample_at(h: f64, at: f64) -> usize {
-    let guess = (at / h).ceil();
-    let mut k = if guess.is_nan() || guess <= 0.0 {
-        0
-    } else if guess >= usize::MAX as f64 {
-        usize::MAX
-    } else {
-        guess as usize
-    };
-    while k > 0 && (k - 1) as f64 * h >= at {
-        k -= 1;
-    }
-    while k < usize::MAX && (k as f64 * h) < at {
-        k += 1;
-    }
-    k
 }

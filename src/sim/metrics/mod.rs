@@ -50,7 +50,10 @@
 use crate::error::Result;
 
 mod accumulator;
+#[cfg(test)]
+mod block_tests;
 mod result;
+mod running;
 mod settings;
 mod signals;
 mod spectrum;
@@ -83,15 +86,13 @@ pub fn compute(signals: &Signals, settings: &MetricSettings) -> Result<Metrics> 
     settings.validate()?;
     signals.validate()?;
     let mut acc = MetricAccumulator::new(signals.step, settings)?;
-    for k in 0..signals.len() {
-        acc.push(
-            signals.theta[k],
-            signals.theta_ref[k],
-            signals.deflection[k],
-            signals.u[k],
-            signals.s[k],
-        );
-    }
+    acc.push_slices(
+        signals.theta,
+        signals.theta_ref,
+        signals.deflection,
+        signals.u,
+        signals.s,
+    )?;
     Ok(acc.finish())
 }
 

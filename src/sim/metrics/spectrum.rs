@@ -94,6 +94,23 @@ impl Spectrum {
         }
     }
 
+    /// Adds the samples of `u` in order: the same as [`push`](Self::push) on each.
+    pub(super) fn push_block(&mut self, u: &[f64]) {
+        let mut rest = u;
+        while !rest.is_empty() {
+            // Up to the end of the current hop, which is inside the ring (HOP divides its
+            // length).
+            let at = self.count % WELCH_SEGMENT_LEN;
+            let m = (HOP - self.count % HOP).min(rest.len());
+            self.ring[at..at + m].copy_from_slice(&rest[..m]);
+            self.count += m;
+            rest = &rest[m..];
+            if self.count.is_multiple_of(HOP) && self.count >= WELCH_SEGMENT_LEN {
+                self.segment(WELCH_SEGMENT_LEN);
+            }
+        }
+    }
+
     /// The fraction of the power above the cutoff over every segment of the run (`None` for
     /// zero or non-finite power). Leaves the state as it was but for the final segment's sums,
     /// so it is called once per run.
@@ -146,9 +163,7 @@ impl Spectrum {
         // The power does not depend on the scale of u: the segment is divided by its largest
         // magnitude first, so that no sum or power can overflow, and the segments' powers are
         // brought to a common scale as they are added.
-        let peak = input[..len]
-            .iter()
-            .fold(0.0_f64, |m, &x| if x.abs() > m { x.abs() } else { m });
+        let peak = peak(&input[..len]);
         if peak == 0.0 {
             return;
         }
@@ -156,10 +171,13 @@ impl Spectrum {
             self.above = f64::NAN;
             return;
         }
-        let mut sum = Neumaier::default();
+        // The divisions first, in a loop of their own (vectorised), then the sum in order.
         for x in &mut input[..len] {
             *x /= peak;
-            sum.add(*x);
+        }
+        let mut sum = Neumaier::default();
+        for &x in &input[..len] {
+            sum.add(x);
         }
         let mean = sum.value() / len as f64;
         for (x, &w) in input.iter_mut().zip(&self.window) {
@@ -179,16 +197,19 @@ impl Spectrum {
         let size = plan.len();
         // Bin m (0 <= m <= M/2) stands for m and M - m, both at |f| = m / (M h): counted twice
         // but for m = 0 and m = M/2.
-        let (mut above, mut below) = (0.0, 0.0);
-        for (m, c) in self.output.iter().enumerate() {
+        let weighted = |(m, c): (usize, &Complex<f64>)| {
             let weight = if m == 0 || 2 * m == size { 1.0 } else { 2.0 };
-            let power = weight * (c.re * c.re + c.im * c.im);
-            if m >= self.first_above {
-                above += power;
-            } else {
-                below += power;
-            }
-        }
+            weight * (c.re * c.re + c.im * c.im)
+        };
+        let split = self.first_above.min(self.output.len());
+        let (low, high) = self.output.split_at(split);
+        // Each sum in bin order, as one loop over the bins with a branch would add them.
+        let below = low.iter().enumerate().map(weighted).fold(0.0, |a, p| a + p);
+        let above = high
+            .iter()
+            .enumerate()
+            .map(|(m, c)| weighted((m + split, c)))
+            .fold(0.0, |a, p| a + p);
         self.add_power(peak, above, below);
     }
 
@@ -207,6 +228,25 @@ impl Spectrum {
             self.below += below * ratio * ratio;
         }
     }
+}
+
+/// The largest magnitude of `x` (0 for none; NaN samples are passed over), in four lanes: the
+/// maximum of a set does not depend on the order.
+fn peak(x: &[f64]) -> f64 {
+    let max = |m: f64, v: f64| if v > m { v } else { m };
+    let mut lanes = [0.0_f64; 4];
+    let chunks = x.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for j in 0..4 {
+            lanes[j] = max(lanes[j], c[j].abs());
+        }
+    }
+    let mut out = max(max(lanes[0], lanes[1]), max(lanes[2], lanes[3]));
+    for v in rest {
+        out = max(out, v.abs());
+    }
+    out
 }
 
 /// The first bin `m` of an `size`-point transform at step `h` with `m / (size h) > cutoff`

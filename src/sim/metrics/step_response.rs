@@ -87,6 +87,59 @@ impl StepResponse {
         self.previous = y;
     }
 
+    /// Samples `k0, k0 + 1, ...`: the same state as [`push`](Self::push) on each in turn.
+    #[inline(always)]
+    pub(super) fn push_block(&mut self, k0: usize, y: &[f64]) {
+        let Some(&last) = y.last() else {
+            return;
+        };
+        let previous = self.previous;
+        for c in [&mut self.rise_low, &mut self.rise_high] {
+            if c.at.is_none() {
+                let (sign, level) = (c.sign, c.level);
+                if let Some(i) = y.iter().position(|&v| sign * v >= sign * level) {
+                    c.push(k0 + i, if i == 0 { previous } else { y[i - 1] }, y[i]);
+                }
+            }
+        }
+        let (target, half_width) = (self.target, self.half_width);
+        let outside = |v: f64| (v - target).abs() > half_width;
+        // Counted first (a vectorised pass): once settled, no block has a sample outside.
+        let last_outside = if y.iter().filter(|&&v| outside(v)).count() > 0 {
+            y.iter().rposition(|&v| outside(v))
+        } else {
+            None
+        };
+        match last_outside {
+            Some(j) => {
+                self.last_outside = Some((k0 + j, y[j]));
+                self.after_outside = y.get(j + 1).copied();
+            }
+            None => {
+                if self.after_outside.is_none() {
+                    self.after_outside = Some(y[0]);
+                }
+            }
+        }
+        // The extremes of a set do not depend on the order: four lanes.
+        let (mut hi, mut lo) = ([self.max; 4], [self.min; 4]);
+        let chunks = y.chunks_exact(4);
+        let rest = chunks.remainder();
+        for c in chunks {
+            for j in 0..4 {
+                hi[j] = if c[j] > hi[j] { c[j] } else { hi[j] };
+                lo[j] = if c[j] < lo[j] { c[j] } else { lo[j] };
+            }
+        }
+        for v in hi.into_iter().chain(rest.iter().copied()) {
+            self.max = if v > self.max { v } else { self.max };
+        }
+        for v in lo.into_iter().chain(rest.iter().copied()) {
+            self.min = if v < self.min { v } else { self.min };
+        }
+        self.previous = last;
+    }
+
     /// `(rise time, settling time, overshoot)` of the samples pushed, with step `h`; every
     /// sample pushed must have been finite.
     pub(super) fn finish(&self, h: f64) -> (Option<f64>, Option<f64>, Option<f64>) {

@@ -8,8 +8,8 @@
 /// sum of the terms for any number of them (absent overflow).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Neumaier {
-    total: f64,
-    compensation: f64,
+    pub(super) total: f64,
+    pub(super) compensation: f64,
 }
 
 impl Neumaier {
@@ -38,10 +38,10 @@ impl Neumaier {
 
 /// Magnitudes at or below which a square could underflow, and its scale (Blue's constants for
 /// binary64, as in Anderson, "Algorithm 978: Safe scaling in the Level 1 BLAS", 2017).
-const SMALL: f64 = f64::from_bits(((1023 - 511) as u64) << 52); // 2^-511
+pub(super) const SMALL: f64 = f64::from_bits(((1023 - 511) as u64) << 52); // 2^-511
 const SMALL_SCALE: f64 = f64::from_bits(((1023 + 537) as u64) << 52); // 2^537
 /// Magnitudes at or above which a square could overflow, and its scale.
-const BIG: f64 = f64::from_bits(((1023 + 486) as u64) << 52); // 2^486
+pub(super) const BIG: f64 = f64::from_bits(((1023 + 486) as u64) << 52); // 2^486
 const BIG_SCALE: f64 = f64::from_bits(((1023 - 538) as u64) << 52); // 2^-538
 
 /// A sum of squares `Σ x_k²` that neither overflows nor underflows where the root of the
@@ -52,7 +52,7 @@ const BIG_SCALE: f64 = f64::from_bits(((1023 - 538) as u64) << 52); // 2^-538
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SumOfSquares {
     small: Neumaier,
-    middle: Neumaier,
+    pub(super) middle: Neumaier,
     big: Neumaier,
 }
 
