@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::linalg::c2d;
 use crate::physics::{exact_frequencies, Plant};
 use crate::scenario::{LawKind, Scenario};
-use crate::sim::engine::{simulate_with_metrics, MetricScratch, StreamedRun};
+use crate::sim::engine::{simulate_with_metrics_pipelined, MetricScratch, StreamedRun};
 use crate::sim::rig::{
     simulate_rig, DesignOutputs, RigMetrics, RigPlant, RigSettings, RigTrace, Sensors,
 };
@@ -444,8 +444,8 @@ pub struct ScenarioMetrics {
 }
 
 /// As [`run_scenario`] without keeping the signals: the metrics come from
-/// [`simulate_with_metrics`], equal bit for bit to those of [`run_scenario`], in about half
-/// the time and without the memory of the signals. `interruptible` as
+/// [`simulate_with_metrics_pipelined`] (on a second thread), equal bit for bit to those of
+/// [`run_scenario`], in a fraction of the time and without the memory of the signals. `interruptible` as
 /// [`SimSettings::interruptible`].
 pub fn run_scenario_metrics(s: &Scenario, interruptible: bool) -> Result<ScenarioMetrics> {
     let designed = design(s)?;
@@ -477,12 +477,11 @@ pub fn run_scenario_metrics(s: &Scenario, interruptible: bool) -> Result<Scenari
         interruptible,
         ..sim_settings(s, false)
     };
-    let run = simulate_with_metrics(
+    let run = simulate_with_metrics_pipelined(
         &plant,
         &mut ctl,
         &settings,
         &metric_settings(s),
-        None,
         &mut MetricScratch::default(),
     )?;
     Ok(ScenarioMetrics {

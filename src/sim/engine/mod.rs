@@ -52,6 +52,7 @@ use crate::error::{Error, Result};
 use crate::linalg::Discrete;
 
 mod kernel;
+mod pipelined;
 mod recorded;
 mod reference;
 mod stepper;
@@ -59,6 +60,7 @@ mod streamed;
 #[cfg(test)]
 mod tests;
 
+use pipelined::run_pipelined;
 use recorded::run_recorded;
 use streamed::run_streamed;
 
@@ -322,6 +324,35 @@ pub fn simulate_with_metrics<L: ControlLaw>(
         settings,
         metric_settings,
         reference,
+        scratch
+    )
+}
+
+/// As [`simulate_with_metrics`] without a reference table, on two threads: the loop on this
+/// one, the reference's evaluation and the metrics on a second one, a chunk of steps ahead
+/// and behind (the same bits; on this thread alone if no second one can be started).
+///
+/// For a single long run (`simulate --summary-only`) on a machine with a core to spare; a
+/// sweep keeps every core busy with runs of its own and uses [`simulate_with_metrics`].
+///
+/// Errors: as [`simulate_with_metrics`].
+pub fn simulate_with_metrics_pipelined<L: ControlLaw>(
+    plant: &SimPlant,
+    controller: &mut Controller<L>,
+    settings: &SimSettings,
+    metric_settings: &MetricSettings,
+    scratch: &mut MetricScratch,
+) -> Result<StreamedRun> {
+    let n = plant.discrete.ad.nrows();
+    check_step(plant, settings)?;
+    metric_settings.validate()?;
+    by_size!(
+        n,
+        run_pipelined,
+        plant,
+        controller,
+        settings,
+        metric_settings,
         scratch
     )
 }

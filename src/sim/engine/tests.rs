@@ -76,6 +76,35 @@ fn streamed_metrics_equal_compute_on_the_recorded_run() {
     assert!(diverged > 0, "one case must diverge");
 }
 
+/// On two threads, the same run and metrics as on one, bit for bit (runs of many chunks, one
+/// shorter than a chunk, a diverging one, a quintic reference), with one scratch for all.
+#[test]
+fn pipelined_runs_equal_streamed_ones_bit_for_bit() {
+    let cases = [
+        "[simulation]\nduration = 1.0\n".to_string(),
+        format!("[simulation]\nduration = 1.0\n[control]\nlaw = \"switching-gain\"\n{PAPER_CHANGE}"),
+        format!("[simulation]\nduration = 5.0\n{PAPER_CHANGE}"),
+        "[simulation]\nduration = 0.03\n".to_string(),
+        "[simulation]\nduration = 0.3\nstep = 1e-4\n[reference]\nkind = \"quintic\"\nmove_time = 0.2\n".to_string(),
+    ];
+    let mut scratch = MetricScratch::default();
+    let mut diverged = 0;
+    for text in &cases {
+        let s = scenario(text);
+        let d = design(&s).unwrap();
+        let plant = sim_plant(&s).unwrap();
+        let make = || build_controller(&s, &d).unwrap();
+        let (st, ms) = (sim_settings(&s, false), metric_settings(&s));
+        let one = simulate_with_metrics(&plant, &mut make(), &st, &ms, None, &mut scratch).unwrap();
+        let two =
+            simulate_with_metrics_pipelined(&plant, &mut make(), &st, &ms, &mut scratch).unwrap();
+        assert_eq!(format!("{two:?}"), format!("{one:?}"), "{text}");
+        assert!(two.metrics.iae.is_some(), "{text}");
+        diverged += usize::from(two.diverged);
+    }
+    assert!(diverged > 0, "one case must diverge");
+}
+
 #[test]
 fn stepper_and_controller_output_match_the_loop_bit_for_bit() {
     let s = scenario("[simulation]\nduration = 0.2\n[control]\nlaw = \"switching-gain\"\n");

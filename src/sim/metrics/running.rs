@@ -179,23 +179,23 @@ impl Running {
         if b.theta.is_empty() {
             return;
         }
-        // The lanes add every square to the middle range of Blue's sums: exact when every
-        // term is of middle size or zero (a zero adds nothing in any range), otherwise the
-        // block goes one sample at a time.
-        if !(middle_or_zero(b.deflection) && middle_or_zero(b.u)) {
+        #[cfg(target_arch = "x86_64")]
+        let done = if wide && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2, checked just above.
+            unsafe { self.push_lanes_avx2(b) }
+        } else {
+            self.push_lanes(b)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let done = {
+            let _ = wide;
+            self.push_lanes(b)
+        };
+        if !done {
             for i in 0..b.theta.len() {
                 self.push_one(b.theta[i], b.theta_ref[i], b.deflection[i], b.u[i], b.s[i]);
             }
-            return;
         }
-        #[cfg(target_arch = "x86_64")]
-        if wide && std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor supports AVX2, checked just above.
-            unsafe { self.push_lanes_avx2(b) };
-            return;
-        }
-        let _ = wide;
-        self.push_lanes(b);
     }
 
     /// [`push_lanes`](Self::push_lanes) compiled for AVX2 (four-lane vectors instead of two;
@@ -205,14 +205,21 @@ impl Running {
     /// The processor must support AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn push_lanes_avx2(&mut self, b: BlockRef<'_>) {
-        self.push_lanes(b);
+    unsafe fn push_lanes_avx2(&mut self, b: BlockRef<'_>) -> bool {
+        self.push_lanes(b)
     }
 
-    /// The fast path of [`push_part`](Self::push_part): every `d` and `u` of middle size or
-    /// zero, all samples on one side of `residual_from`.
+    /// The fast path of [`push_part`](Self::push_part), for samples all on one side of
+    /// `residual_from`: adds them and returns true, or returns false and leaves the state
+    /// as it was if some `d` or `u` is not of middle size or zero.
     #[inline(always)]
-    fn push_lanes(&mut self, b: BlockRef<'_>) {
+    fn push_lanes(&mut self, b: BlockRef<'_>) -> bool {
+        // The lanes add every square to the middle range of Blue's sums: exact when every
+        // term is of middle size or zero (a zero adds nothing in any range); otherwise the
+        // block goes one sample at a time.
+        if !(middle_or_zero(b.deflection) && middle_or_zero(b.u)) {
+            return false;
+        }
         let len = b.theta.len();
         let k0 = self.n;
         let part = usize::from(k0 >= self.residual_from);
@@ -294,6 +301,7 @@ impl Running {
             sp.push_block(b.u);
         }
         self.n = k0 + len;
+        true
     }
 }
 
