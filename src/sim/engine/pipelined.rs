@@ -6,8 +6,8 @@
 //! before), and the metrics (compensated sums, a Welch segment every 2048 steps) do not feed
 //! it back. So the loop hands its samples over in chunks of [`CHUNK`] steps and the second
 //! thread adds them; a few chunk buffers circulate between the threads, so neither allocates
-//! after the start. The loop also evaluates the reference a chunk ahead (a tight loop of
-//! `exp` calls instead of one inside each step). The reference points are `spec.eval(k h)`,
+//! after the start. The reference is evaluated a chunk ahead (a tight loop of `exp` calls
+//! instead of one inside each step), every other chunk by each thread. The reference points are `spec.eval(k h)`,
 //! the values the loop would compute, and the accumulator gets the samples in order
 //! ([`MetricAccumulator::push_slices`]), so the result is the same bits as
 //! [`run_streamed`](super::streamed::run_streamed).
@@ -50,30 +50,46 @@ fn empty_samples() -> Box<Samples> {
     })
 }
 
-/// The reference evaluated a chunk at a time, ahead of the loop: a tight loop of `exp` calls
-/// that do not wait for one another, instead of one call inside each step of the loop.
-struct ChunkedReference {
+/// The reference evaluated a chunk at a time, ahead of the loop (a tight loop of `exp` calls
+/// that do not wait for one another, instead of one call inside each step): the even chunks
+/// here, the odd ones by the second thread, which sends them ready. One it does not deliver
+/// (it stopped) is evaluated here too, with the same bits.
+struct ChunkedReference<'a> {
     spec: ReferenceSpec,
     step: f64,
     current: RefCell<Box<[RefPoint]>>,
     /// The step of `current[0]`, and one past its last.
     start: Cell<usize>,
     end: Cell<usize>,
+    jobs: &'a Sender<Job>,
+    ready: &'a Receiver<Box<[RefPoint]>>,
 }
 
-impl ChunkedReference {
+impl ChunkedReference<'_> {
     /// Moves on to the chunk that starts at `self.end` (the loop asks for the steps in order).
     #[cold]
     #[inline(never)]
     fn next_chunk(&self) {
         let start = self.end.get();
-        fill(&mut self.current.borrow_mut(), &self.spec, self.step, start);
+        let delivered = if (start / CHUNK) % 2 == 1 {
+            self.ready.recv().ok()
+        } else {
+            None
+        };
+        match delivered {
+            Some(next) => {
+                let used = self.current.replace(next);
+                // A closed channel means the second thread is done: the buffer is dropped.
+                let _ = self.jobs.send(Job::Reference(used));
+            }
+            None => fill(&mut self.current.borrow_mut(), &self.spec, self.step, start),
+        }
         self.start.set(start);
         self.end.set(start + CHUNK);
     }
 }
 
-impl RefSource for ChunkedReference {
+impl RefSource for ChunkedReference<'_> {
     #[inline(always)]
     fn at(&self, k: usize, _t: f64) -> RefPoint {
         if k >= self.end.get() {
@@ -81,6 +97,14 @@ impl RefSource for ChunkedReference {
         }
         self.current.borrow()[k - self.start.get()]
     }
+}
+
+/// Work for the second thread.
+enum Job {
+    /// Samples to add to the metrics (the buffer comes back empty).
+    Samples(Box<Samples>),
+    /// A used reference buffer, to fill with the next odd chunk.
+    Reference(Box<[RefPoint]>),
 }
 
 /// `points[i] = spec.eval((start + i) h)`, as [`ReferenceTable`](super::ReferenceTable) does.
@@ -94,7 +118,7 @@ fn fill(points: &mut [RefPoint], spec: &ReferenceSpec, h: f64, start: usize) {
 struct HandOver<'a> {
     tip_shape: &'a [f64],
     chunk: Box<Samples>,
-    jobs: &'a Sender<Box<Samples>>,
+    jobs: &'a Sender<Job>,
     empty: &'a Receiver<Box<Samples>>,
 }
 
@@ -105,7 +129,7 @@ impl HandOver<'_> {
         let next = self.empty.recv().unwrap_or_else(|_| empty_samples());
         let full = std::mem::replace(&mut self.chunk, next);
         // The second thread stops only by a panic, which the scope passes on.
-        let _ = self.jobs.send(full);
+        let _ = self.jobs.send(Job::Samples(full));
     }
 }
 
@@ -128,20 +152,45 @@ impl<const N: usize> Recorder<N> for HandOver<'_> {
     }
 }
 
-/// The second thread: adds the samples of each chunk and sends the buffer back.
-fn worker(acc: &mut MetricAccumulator, jobs: Receiver<Box<Samples>>, empty: Sender<Box<Samples>>) {
-    while let Ok(mut b) = jobs.recv() {
-        let n = b.len.min(CHUNK);
-        // Equal lengths by construction: this cannot fail.
-        let _ = acc.push_slices(
-            &b.theta[..n],
-            &b.theta_ref[..n],
-            &b.deflection[..n],
-            &b.u[..n],
-            &b.s[..n],
-        );
-        b.len = 0;
-        let _ = empty.send(b);
+/// The second thread: adds the samples of each chunk and sends the buffer back, and fills
+/// the odd reference chunks ahead of the loop.
+fn worker(
+    acc: &mut MetricAccumulator,
+    reference: (ReferenceSpec, f64, usize),
+    jobs: Receiver<Job>,
+    ready: Sender<Box<[RefPoint]>>,
+    empty: Sender<Box<Samples>>,
+) {
+    let (spec, h, samples) = reference;
+    // The start of the next odd chunk to fill.
+    let mut next = CHUNK;
+    let mut refill = |mut points: Box<[RefPoint]>| {
+        if next < samples {
+            fill(&mut points, &spec, h, next);
+            next += 2 * CHUNK;
+            let _ = ready.send(points);
+        }
+    };
+    for _ in 1..IN_FLIGHT {
+        refill(vec![RefPoint::default(); CHUNK].into_boxed_slice());
+    }
+    while let Ok(job) = jobs.recv() {
+        match job {
+            Job::Samples(mut b) => {
+                let n = b.len.min(CHUNK);
+                // Equal lengths by construction: this cannot fail.
+                let _ = acc.push_slices(
+                    &b.theta[..n],
+                    &b.theta_ref[..n],
+                    &b.deflection[..n],
+                    &b.u[..n],
+                    &b.s[..n],
+                );
+                b.len = 0;
+                let _ = empty.send(b);
+            }
+            Job::Reference(points) => refill(points),
+        }
     }
 }
 
@@ -161,6 +210,7 @@ pub(super) fn run_pipelined<const N: usize, L: ControlLaw>(
     let zoh = Zoh::<N>::new(plant);
     let acc = accumulator(scratch, h, ms)?;
     let (job_tx, job_rx) = channel();
+    let (ready_tx, ready_rx) = channel();
     let (empty_tx, empty_rx) = channel();
     for _ in 1..IN_FLIGHT {
         let _ = empty_tx.send(empty_samples());
@@ -168,7 +218,9 @@ pub(super) fn run_pipelined<const N: usize, L: ControlLaw>(
     let outcome = std::thread::scope(|scope| {
         let spawned = std::thread::Builder::new()
             .name("metrics".into())
-            .spawn_scoped(scope, move || worker(acc, job_rx, empty_tx));
+            .spawn_scoped(scope, move || {
+                worker(acc, (spec, h, samples), job_rx, ready_tx, empty_tx)
+            });
         if spawned.is_err() {
             return None;
         }
@@ -178,6 +230,8 @@ pub(super) fn run_pipelined<const N: usize, L: ControlLaw>(
             current: RefCell::new(vec![RefPoint::default(); CHUNK].into_boxed_slice()),
             start: Cell::new(0),
             end: Cell::new(0),
+            jobs: &job_tx,
+            ready: &ready_rx,
         };
         let mut rec = HandOver {
             tip_shape: &plant.tip_shape,
@@ -188,9 +242,10 @@ pub(super) fn run_pipelined<const N: usize, L: ControlLaw>(
         let end = closed_loop(&zoh, ctl, st, samples, &refs, &mut rec, st.interruptible);
         let HandOver { chunk, .. } = rec;
         if chunk.len > 0 {
-            let _ = job_tx.send(chunk);
+            let _ = job_tx.send(Job::Samples(chunk));
         }
         // The second thread ends when the jobs are done; the scope waits for it.
+        drop(refs);
         drop(job_tx);
         Some(end)
     });
