@@ -7,7 +7,9 @@
 //! - `simulate_1e6`: a 10 s run at h = 1e-5 s (10^6 steps), law 1 and law 2, through
 //!   `simulate` (the reference evaluated at each step, no signals kept), through
 //!   `simulate_with_reference` (the reference read from a table: the loop alone), and through
-//!   `simulate_with_metrics` with the table (the sweep path, the metrics included).
+//!   `simulate_with_metrics` with the table (the sweep path, the metrics included), and through
+//!   `simulate_with_metrics_pipelined` (the path of `simulate --summary-only`: the metrics on a
+//!   second thread).
 //! - `sweep_1000`: 1,000 samples of 1 s at h = 1e-4 s (10^7 steps) on the rayon pool (all
 //!   cores unless `RAYON_NUM_THREADS` says otherwise), each on its own plant (J and E drawn).
 //!
@@ -22,8 +24,8 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use flexlink::pipeline::{build_controller, design, metric_settings, sim_plant, sim_settings};
 use flexlink::scenario::Scenario;
 use flexlink::sim::engine::{
-    sample_count, simulate_with_metrics, simulate_with_reference, MetricScratch, ReferenceTable,
-    Stepper,
+    sample_count, simulate_with_metrics, simulate_with_metrics_pipelined, simulate_with_reference,
+    MetricScratch, ReferenceTable, Stepper,
 };
 use flexlink::sim::{simulate, InitialIntegral};
 use flexlink::study::sweep::{Plan, Shard};
@@ -118,6 +120,25 @@ fn simulate_1e6(c: &mut Criterion) {
                 black_box(run.metrics.iae)
             })
         });
+        // The path of `simulate --summary-only`: the reference evaluated, the metrics (and
+        // every other reference chunk) on a second thread.
+        g.bench_with_input(
+            BenchmarkId::new("with_metrics_pipelined", law),
+            &(),
+            |b, _| {
+                b.iter(|| {
+                    let run = simulate_with_metrics_pipelined(
+                        &plant,
+                        &mut make(),
+                        &settings,
+                        &ms,
+                        &mut scratch,
+                    )
+                    .unwrap();
+                    black_box(run.metrics.iae)
+                })
+            },
+        );
     }
     g.finish();
 }

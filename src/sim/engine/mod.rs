@@ -34,8 +34,9 @@
 //! With [`SimSettings::interruptible`], every entry point looks at the Ctrl-C flag
 //! ([`interrupted`](crate::interrupt::interrupted)) every 65,536 steps and returns [`Error::Interrupted`] when it is set.
 //!
-//! [`simulate_with_metrics`] is the path for sweeps and `simulate --summary-only`, which need
-//! the metrics and not the signals. It feeds each sample to a
+//! [`simulate_with_metrics`] is the path for sweeps, which need the metrics and not the
+//! signals; [`simulate_with_metrics_pipelined`] is the same on two threads (the metrics on the
+//! second), for `simulate --summary-only`. It feeds each sample to a
 //! [`MetricAccumulator`] as the loop produces it (fixed
 //! memory, whatever the length of the run; kept from run to run in a [`MetricScratch`]), and
 //! optionally reads the reference from a shared [`ReferenceTable`] instead of evaluating it

@@ -9,8 +9,9 @@ use crate::error::{Error, Result};
 /// ([`push`](Self::push)), and read at the end ([`finish`](Self::finish)).
 ///
 /// Its memory is fixed (running compensated sums, maxima, the crossings and the last exit
-/// from the settling band found so far, and the ring buffer of the spectral estimate, about
-/// 130 kB allocated once), whatever the length of the run; [`push`](Self::push) allocates
+/// from the settling band found so far, a block of the last samples pushed, and the ring
+/// buffer of the spectral estimate, about 150 kB allocated once), whatever the length of the
+/// run; [`push`](Self::push) allocates
 /// nothing and does no I/O. [`reset`](Self::reset) starts another run on the same buffers.
 ///
 /// The metrics are those documented on [`Metrics`]; [`compute`](super::compute) feeds it the

@@ -29,7 +29,7 @@
 //! # One pass, fixed memory
 //!
 //! Every metric is computed by [`MetricAccumulator`], fed one sample at a time as the run
-//! proceeds: the loop's own path for runs that keep no signals, and [`compute`] for recorded
+//! proceeds (and adding them to its sums a block at a time, with the same bits): the loop's own path for runs that keep no signals, and [`compute`] for recorded
 //! ones, so both give the same bits. Its definitions are streaming ones where an
 //! after-the-fact one would need the whole signal first:
 //! - sums of squares (the RMS values and the control energy) are kept in three ranges of
@@ -44,7 +44,8 @@
 //! # Layout
 //!
 //! [`Metrics`] (the result, with [`Metrics::NAMES`] and [`Metrics::UNITS`]) and its
-//! [`MetricSettings`]; the accumulator; its compensated sums (`sums`); the rise time, settling
+//! [`MetricSettings`]; the accumulator, and its running state advanced a block at a time
+//! (`running`); its compensated sums (`sums`); the rise time, settling
 //! time and overshoot (`step_response`); the Welch estimate (`spectrum`, on `realfft`).
 
 use crate::error::Result;
