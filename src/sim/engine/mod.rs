@@ -34,8 +34,9 @@
 //! With [`SimSettings::interruptible`], every entry point looks at the Ctrl-C flag
 //! ([`interrupted`](crate::interrupt::interrupted)) every 65,536 steps and returns [`Error::Interrupted`] when it is set.
 //!
-//! [`simulate_with_metrics`] is the path for sweeps and `simulate --summary-only`, which need
-//! the metrics and not the signals. It feeds each sample to a
+//! [`simulate_with_metrics`] is the path for sweeps, which need the metrics and not the
+//! signals; [`simulate_with_metrics_pipelined`] is the same on two threads (the metrics on the
+//! second), for `simulate --summary-only`. It feeds each sample to a
 //! [`MetricAccumulator`] as the loop produces it (fixed
 //! memory, whatever the length of the run; kept from run to run in a [`MetricScratch`]), and
 //! optionally reads the reference from a shared [`ReferenceTable`] instead of evaluating it
@@ -53,6 +54,7 @@ use crate::linalg::Discrete;
 
 mod block;
 mod kernel;
+mod pipelined;
 mod recorded;
 mod reference;
 mod stepper;
@@ -61,6 +63,7 @@ mod streamed;
 mod tests;
 
 use block::run_blocks;
+use pipelined::run_pipelined;
 use recorded::run_recorded;
 use streamed::run_streamed;
 
@@ -359,5 +362,34 @@ pub fn simulate_blocks<L: ControlLaw>(
         settings,
         metric_settings,
         sink
+    )
+}
+
+/// As [`simulate_with_metrics`] without a reference table, on two threads: the loop on this
+/// one, the reference's evaluation and the metrics on a second one, a chunk of steps ahead
+/// and behind (the same bits; on this thread alone if no second one can be started).
+///
+/// For a single long run (`simulate --summary-only`) on a machine with a core to spare; a
+/// sweep keeps every core busy with runs of its own and uses [`simulate_with_metrics`].
+///
+/// Errors: as [`simulate_with_metrics`].
+pub fn simulate_with_metrics_pipelined<L: ControlLaw>(
+    plant: &SimPlant,
+    controller: &mut Controller<L>,
+    settings: &SimSettings,
+    metric_settings: &MetricSettings,
+    scratch: &mut MetricScratch,
+) -> Result<StreamedRun> {
+    let n = plant.discrete.ad.nrows();
+    check_step(plant, settings)?;
+    metric_settings.validate()?;
+    by_size!(
+        n,
+        run_pipelined,
+        plant,
+        controller,
+        settings,
+        metric_settings,
+        scratch
     )
 }
