@@ -201,6 +201,24 @@ pub enum Error {
         /// Who holds it and what to do.
         detail: String,
     },
+
+    /// A quantity derived from several keys cannot be computed from their values (no one of
+    /// them is out of range alone).
+    #[error("invalid values for {}: {what}", listed(.keys))]
+    Derived {
+        /// The keys it came from, each with its value as written.
+        keys: Vec<(String, String)>,
+        /// What cannot be computed, and why.
+        what: String,
+    },
+}
+
+/// The keys of [`Error::Derived`] as its message writes them: "`a` = 1, `b` = [2, 3]".
+fn listed(keys: &[(String, String)]) -> String {
+    keys.iter()
+        .map(|(k, v)| format!("`{k}` = {v}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// What is wrong with a dotted scenario key ([`Error::KeyPath`]).
@@ -283,7 +301,7 @@ impl Error {
     ) -> Self {
         Error::InvalidParameter {
             field: field.into(),
-            value: value.to_string(),
+            value: as_written(value.to_string()),
             allowed: allowed.into(),
         }
     }
@@ -302,6 +320,16 @@ impl Error {
             path: path.as_ref().display().to_string(),
             source,
         }
+    }
+}
+
+/// A number's text as a user would write it: `f64`'s `Display` spells 1e308 with 309 digits
+/// and 5e-324 with 324 decimals, which no message should show. Other text is kept, and so are
+/// integers (up to u64's 20 digits, which exponent form would round).
+fn as_written(value: String) -> String {
+    match value.parse::<f64>() {
+        Ok(v) if value.contains('.') || value.len() > 20 => written(v),
+        _ => value,
     }
 }
 
@@ -373,5 +401,29 @@ pub(crate) fn require_in_range(
                 written(high)
             ),
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_are_shown_as_written() {
+        let shown = |v: f64| match Error::invalid("k", v, "") {
+            Error::InvalidParameter { value, .. } => value,
+            _ => unreachable!(),
+        };
+        assert_eq!(shown(1e308), "1e308");
+        assert_eq!(shown(-1e308), "-1e308");
+        assert_eq!(shown(5e-324), "5e-324");
+        assert_eq!(shown(0.25), "0.25");
+        assert_eq!(shown(0.1 + 0.2), "0.30000000000000004");
+        assert_eq!(shown(-0.0), "-0");
+        assert_eq!(shown(f64::NAN), "NaN");
+        // Integers keep every digit, and text is text.
+        let value = |e: Error| e.to_string();
+        assert!(value(Error::invalid("k", u64::MAX, "")).contains("18446744073709551615"));
+        assert!(value(Error::invalid("k", "(not set)", "")).contains("(not set)"));
     }
 }

@@ -105,6 +105,7 @@ fn rig_estimator(s: &Scenario, plant: &Plant) -> Result<EstimatorDesign> {
         period,
         plant.n_modes() + 1,
     )
+    .map_err(|e| s.estimator_error(e))
 }
 
 /// The rig's plant: `[arm]`, `[motor]`, `[model]` with `[plant.arm]`, `[plant.motor]`,
@@ -121,7 +122,7 @@ pub fn rig_plant(s: &Scenario, d: &Designed) -> Result<RigPlant> {
         Some(change) => apply_coefficient_change(&plant.ss, change)?,
         None => plant.ss.clone(),
     };
-    RigPlant::new(&d.plant, &plant, &ss, s.simulation.step)
+    RigPlant::new(&d.plant, &plant, &ss, s.simulation.step).map_err(|e| s.sampling_error(e))
 }
 
 /// What a rig run adds to [`ScenarioRun`].
@@ -244,8 +245,10 @@ pub fn sim_plant(s: &Scenario) -> Result<SimPlant> {
         Some(change) => apply_coefficient_change(&plant.ss, change)?,
         None => plant.ss.clone(),
     };
-    let discrete = c2d(&ss.a, &ss.b, s.simulation.step)
-        .map_err(|e| e.within("the simulated plant sampled at simulation.step"))?;
+    let discrete = c2d(&ss.a, &ss.b, s.simulation.step).map_err(|e| match s.sampling_error(e) {
+        named @ Error::Derived { .. } => named,
+        e => e.within("the simulated plant sampled at simulation.step"),
+    })?;
     Ok(SimPlant {
         discrete,
         tip_shape: plant.tip_shape.as_slice().to_vec(),

@@ -383,10 +383,24 @@ pub fn check_poles(poles: &[Complex<f64>]) -> Result<()> {
                 .enumerate()
                 .any(|(j, q)| j != i && (q - p.conj()).norm() <= tol);
             if !paired {
+                // The list is named, not the entry: the entry without a partner need not be
+                // the one that was changed (a pair whose other half was edited).
+                let w = crate::format::written;
+                let shown: Vec<String> = poles
+                    .iter()
+                    .map(|p| format!("[{}, {}]", w(p.re), w(p.im)))
+                    .collect();
                 return Err(Error::invalid(
-                    format!("design.poles[{i}]"),
-                    format!("[{}, {}]", p.re, p.im),
-                    "complex poles must come in conjugate pairs",
+                    "design.poles",
+                    format!("[{}]", shown.join(", ")),
+                    format!(
+                        "complex poles must come in conjugate pairs: entry {i}, [{}, {}], has \
+                         no partner [{}, {}]",
+                        w(p.re),
+                        w(p.im),
+                        w(p.re),
+                        w(-p.im)
+                    ),
                 ));
             }
         }

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{require_fraction, require_in_range, Result};
+use crate::error::{require_fraction, require_in_range, Error, Result};
 
 /// The flexible link: a uniform Euler-Bernoulli beam, with an optional tip payload.
 ///
@@ -160,8 +160,25 @@ impl MotorParams {
             "V s/rad",
         )?;
         range("gear_ratio", self.gear_ratio, 1e-3, 1e5, "")?;
-        require_fraction(&format!("{prefix}.motor_efficiency"), self.motor_efficiency)?;
-        require_fraction(&format!("{prefix}.gear_efficiency"), self.gear_efficiency)?;
+        for (key, v) in [
+            ("motor_efficiency", self.motor_efficiency),
+            ("gear_efficiency", self.gear_efficiency),
+        ] {
+            let field = format!("{prefix}.{key}");
+            require_fraction(&field, v)?;
+            // The input gain scales with eta_m eta_g (eqs. 11-12): at 1e-6 the design still
+            // computes, at 1e-12 its surface system is singular to double precision and at
+            // 1e-200 the model is uncontrollable, refusals that could not name the key.
+            if v < 1e-3 {
+                return Err(Error::invalid(
+                    field,
+                    crate::format::written(v),
+                    "must be from 0.001 to 1: the input gain scales with motor_efficiency \
+                     gear_efficiency, and a product much below 1e-6 leaves the design's \
+                     surface system singular to double precision",
+                ));
+            }
+        }
         range("inertia", self.inertia, 1e-12, 1e6, "kg m^2")?;
         range("damping", self.damping, 0.0, 1e6, "N m s/rad")?;
         Ok(())

@@ -4,7 +4,7 @@ use crate::error::Error;
 
 /// Formats a TOML/serde error with its location and, for an unknown key, a "did you mean".
 pub fn describe_toml_error(e: &toml::de::Error, text: &str) -> String {
-    let msg = e.message().trim().to_string();
+    let msg = as_written(e.message().trim());
     let (location, key) = match e.span() {
         Some(span) => {
             let (line, col) = line_col(text, span.start);
@@ -21,6 +21,26 @@ pub fn describe_toml_error(e: &toml::de::Error, text: &str) -> String {
         .map(|s| format!(" (did you mean `{s}`?)"))
         .unwrap_or_default();
     format!("{location}{key}{msg}{hint}")
+}
+
+/// serde's message with the numbers it quotes (`floating point `1000...0.0``, 309 digits for
+/// 1e308) as a user would write them.
+pub(crate) fn as_written(msg: &str) -> String {
+    const QUOTE: &str = "floating point `";
+    let mut out = String::with_capacity(msg.len());
+    let mut rest = msg;
+    while let Some(at) = rest.find(QUOTE) {
+        let (head, tail) = rest.split_at(at + QUOTE.len());
+        out.push_str(head);
+        let end = tail.find('`').unwrap_or(tail.len());
+        match tail[..end].parse::<f64>() {
+            Ok(v) => out.push_str(&crate::format::written(v)),
+            Err(_) => out.push_str(&tail[..end]),
+        }
+        rest = &tail[end..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// The dotted key written on 1-based `line` (`table.key`, with parts that are not bare keys
@@ -104,6 +124,12 @@ pub fn locate(e: Error, text: &str, origin: &str) -> Error {
         Error::InvalidParameter { field, .. } | Error::DimensionMismatch { field, .. } => {
             field.clone()
         }
+        // A derived quantity: located at the first of its keys that the file writes.
+        Error::Derived { keys, .. } => match keys.iter().find(|(k, _)| find_key(text, k).is_some())
+        {
+            Some((k, _)) => k.clone(),
+            None => keys.first().map(|(k, _)| k.clone()).unwrap_or_default(),
+        },
         _ => return e,
     };
     let location = find_key(text, &field)
@@ -275,6 +301,23 @@ fn back_over_parts(text: &str, mut pos: usize, parts: usize) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn quoted_floats_are_shown_as_written() {
+        let long = format!(
+            "invalid type: floating point `1{}.0`, expected usize",
+            "0".repeat(308)
+        );
+        assert_eq!(
+            as_written(&long),
+            "invalid type: floating point `1e308`, expected usize"
+        );
+        assert_eq!(
+            as_written("floating point `0.5` and floating point `-inf`"),
+            "floating point `0.5` and floating point `-inf`"
+        );
+        assert_eq!(as_written("floating point `x"), "floating point `x");
+    }
 
     #[test]
     fn typos_get_a_suggestion() {

@@ -410,6 +410,7 @@ impl Scenario {
         }
         if let Some(e) = &self.estimator {
             e.validate()?;
+            self.validate_sensor_noises(e)?;
         }
         self.substeps()?;
         if let Some(d) = self.simulation.delay {
@@ -428,6 +429,21 @@ impl Scenario {
                     r,
                     "must be finite and > 0",
                 ));
+            }
+            // The applied voltage is round(u / r) r for every |u| up to the divergence bound.
+            let v = self.simulation.max_voltage;
+            if v / r > 1e300 {
+                let w = crate::format::written;
+                return Err(Error::Derived {
+                    keys: vec![
+                        ("actuator.dac_resolution".into(), w(r)),
+                        ("simulation.max_voltage".into(), w(v)),
+                    ],
+                    what: "the number of DAC steps u / dac_resolution of a voltage up to the \
+                           divergence bound overflows: the ratio max_voltage / dac_resolution \
+                           may not exceed 1e300"
+                        .into(),
+                });
             }
         }
         let model = self.plant_model()?;
@@ -458,6 +474,126 @@ impl Scenario {
             ));
         }
         Ok(())
+    }
+
+    /// The sensors' noises as an observer sees them: without `estimator.measurement_noise`,
+    /// each channel's variance is its noise squared, which must be positive (a Kalman filter
+    /// or a Luenberger observer weights each channel by it).
+    fn validate_sensor_noises(&self, e: &EstimatorSpec) -> Result<()> {
+        use crate::control::estimator::EstimatorKind;
+        let (Some(s), None, EstimatorKind::Kalman | EstimatorKind::Luenberger) =
+            (&self.sensors, &e.measurement_noise, e.kind)
+        else {
+            return Ok(());
+        };
+        // Only the observers read the variances (the noise itself is drawn for any estimator).
+        for (on, key, v) in [
+            (s.strain_gauge, "strain_noise", s.strain_noise),
+            (s.tachometer, "tachometer_noise", s.tachometer_noise),
+            (s.tip_sensor, "tip_noise", s.tip_noise),
+        ] {
+            if on && v != 0.0 {
+                crate::control::estimator::require_noise(&format!("sensors.{key}"), v)?;
+            }
+            if on && v == 0.0 {
+                return Err(Error::invalid(
+                    format!("sensors.{key}"),
+                    crate::format::written(v),
+                    format!(
+                        "must be > 0 for estimator.kind = \"{}\" without \
+                         estimator.measurement_noise: the observer weights each channel by its \
+                         noise, and a noise-free channel has none (or give \
+                         estimator.measurement_noise)",
+                        e.kind.name()
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// An estimator design's failure that comes from the noises (the Kalman filter's Riccati
+    /// equation, the noise covariances), as an error naming the keys they were set by:
+    /// `estimator.process_noise` for a Kalman filter, and `estimator.measurement_noise` or else
+    /// the noise of each sensor that is on. Other errors are returned as they are.
+    pub fn estimator_error(&self, e: Error) -> Error {
+        use crate::control::estimator::EstimatorKind;
+        let from_noises = match &e {
+            Error::Numerical { .. } => true,
+            Error::InvalidParameter { field, .. } => field == "Q" || field == "R",
+            _ => false,
+        };
+        let Some(spec) = &self.estimator else {
+            return e;
+        };
+        if !from_noises || !matches!(spec.kind, EstimatorKind::Kalman | EstimatorKind::Luenberger) {
+            return e;
+        }
+        let w = crate::format::written;
+        let list = |v: &[f64]| {
+            let shown: Vec<String> = v.iter().map(|&x| w(x)).collect();
+            format!("[{}]", shown.join(", "))
+        };
+        let mut keys = Vec::new();
+        // The Kalman filter's (and the Luenberger observer's default poles, which are the
+        // Kalman filter's) process noise.
+        if spec.kind == EstimatorKind::Kalman || spec.poles.is_none() {
+            keys.push(("estimator.process_noise".to_string(), w(spec.process_noise)));
+        }
+        match (&spec.measurement_noise, &self.sensors) {
+            (Some(m), _) => keys.push(("estimator.measurement_noise".into(), list(m))),
+            (None, s) => {
+                let s = (*s).unwrap_or_default();
+                keys.push((
+                    "sensors.encoder_counts".into(),
+                    s.encoder_counts.map_or("(exact)".into(), |c| c.to_string()),
+                ));
+                for (on, key, v) in [
+                    (s.strain_gauge, "strain_noise", s.strain_noise),
+                    (s.tachometer, "tachometer_noise", s.tachometer_noise),
+                    (s.tip_sensor, "tip_noise", s.tip_noise),
+                ] {
+                    if on {
+                        keys.push((format!("sensors.{key}"), w(v)));
+                    }
+                }
+            }
+        }
+        Error::Derived {
+            keys,
+            what: format!(
+                "the estimator \"{}\" cannot be designed for these noises: {e}. Their squares are \
+                 the filter's covariances, and their ratios decide its Riccati equation: \
+                 bring them closer together",
+                spec.kind.name()
+            ),
+        }
+    }
+
+    /// A failure to sample the simulated plant (its matrix exponential overflowing), as an
+    /// error naming the keys it came from when `plant.coefficient_change` made the plant
+    /// unstable: its growth over one step, e^(p h), is then beyond double precision. Other
+    /// errors are returned as they are.
+    pub fn sampling_error(&self, e: Error) -> Error {
+        let (Error::Numerical { .. }, Some(change)) = (&e, &self.plant.coefficient_change) else {
+            return e;
+        };
+        let w = crate::format::written;
+        let shown: Vec<String> = change.iter().map(|&c| w(c)).collect();
+        Error::Derived {
+            keys: vec![
+                (
+                    "plant.coefficient_change".into(),
+                    format!("[{}]", shown.join(", ")),
+                ),
+                ("simulation.step".into(), w(self.simulation.step)),
+            ],
+            what: format!(
+                "the simulated plant cannot be sampled ({e}): the changed coefficients give it \
+                 a pole p so far in the right half plane that its growth over one step, \
+                 e^(p h), overflows; make the changes smaller, or the step"
+            ),
+        }
     }
 
     /// Checks every value that can be checked without building the model.
@@ -545,6 +681,18 @@ impl Scenario {
         crate::error::require_positive("simulation.duration", s.duration)?;
         crate::error::require_positive("simulation.step", s.step)?;
         if s.step >= s.duration {
+            // The pair is judged; the key named is the one that was changed, as far as the
+            // values tell: a step at its default was most likely not written.
+            if s.step == SimulationSpec::default().step && s.duration != s.step {
+                return Err(Error::invalid(
+                    "simulation.duration",
+                    crate::format::written(s.duration),
+                    format!(
+                        "must be longer than simulation.step = {}",
+                        crate::format::written(s.step)
+                    ),
+                ));
+            }
             return Err(Error::invalid(
                 "simulation.step",
                 crate::format::written(s.step),
@@ -601,12 +749,15 @@ impl Scenario {
         self.plant_motor()?.validate("plant.motor")?;
         self.validate_rig()?;
         if let Some(change) = &self.plant.coefficient_change {
-            for (i, c) in change.iter().enumerate() {
-                if !c.is_finite() {
+            for (i, &c) in change.iter().enumerate() {
+                // The plant's a_i (1 + c) must stay finite for every coefficient of the model
+                // (|a_i| reaches 1e10 on the paper's arm), as delta_i = bound |a_i| must.
+                if !(c.is_finite() && c.abs() <= COEFFICIENT_CHANGE_MAX) {
                     return Err(Error::invalid(
                         format!("plant.coefficient_change[{i}]"),
-                        c,
-                        "must be finite",
+                        crate::format::written(c),
+                        "must be from -1e6 to 1e6: beyond, the simulated plant's coefficient \
+                         a_i (1 + change) and its exact discretisation overflow",
                     ));
                 }
             }
@@ -624,6 +775,10 @@ impl Scenario {
         Ok(())
     }
 }
+
+/// The largest magnitude of a relative change of a canonical coefficient (that of
+/// `control.bound`).
+const COEFFICIENT_CHANGE_MAX: f64 = 1e6;
 
 /// The largest LQR weight, and the inverse of the smallest positive one.
 const LQR_WEIGHT_MAX: f64 = 1e6;
@@ -842,20 +997,29 @@ where
     let Some(over) = over else {
         return Ok(base.clone());
     };
-    let mut table =
+    let table =
         toml::Table::try_from(base).map_err(|e| Error::invalid(field, "(table)", e.to_string()))?;
-    for (k, v) in over {
-        table.insert(k.clone(), v.clone());
-    }
-    toml::Value::Table(table)
-        .try_into()
-        .map_err(|e: toml::de::Error| {
-            let msg = e.message().trim().to_string();
-            let hint = crate::scenario::diagnostics::suggestion(&msg)
-                .map(|s| format!(" (did you mean `{s}`?)"))
-                .unwrap_or_default();
-            Error::invalid(field, "(table)", format!("{msg}{hint}"))
-        })
+    let apply = |keys: &mut dyn Iterator<Item = (&String, &toml::Value)>| {
+        let mut t = table.clone();
+        for (k, v) in keys {
+            t.insert(k.clone(), v.clone());
+        }
+        toml::Value::Table(t).try_into::<T>()
+    };
+    apply(&mut over.iter()).map_err(|e: toml::de::Error| {
+        let msg = crate::scenario::diagnostics::as_written(e.message().trim());
+        // A value of the wrong type is named by its key: the first override that fails alone.
+        if let Some((k, v)) = over
+            .iter()
+            .find(|&(k, v)| table.contains_key(k) && apply(&mut std::iter::once((k, v))).is_err())
+        {
+            return Error::invalid(format!("{field}.{k}"), v, msg);
+        }
+        let hint = crate::scenario::diagnostics::suggestion(&msg)
+            .map(|s| format!(" (did you mean `{s}`?)"))
+            .unwrap_or_default();
+        Error::invalid(field, "(table)", format!("{msg}{hint}"))
+    })
 }
 
 #[cfg(test)]

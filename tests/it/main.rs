@@ -12,6 +12,7 @@ mod linalg;
 mod merge_fuzz;
 mod model;
 mod paper;
+mod ranges;
 mod rig;
 mod rig_study;
 mod run_figures;

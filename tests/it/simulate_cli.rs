@@ -130,7 +130,7 @@ fn sigint_stops_a_long_simulation_and_writes_nothing() {
 /// The rows of the README's key table: (section, key, default, meaning). `[plant.arm]`-style
 /// rows are the keys `arm`, `motor`, `model` of `[plant]`; a row of several keys is one per key;
 /// `[sweep]` is a declaration for `flexlink sweep`, not a run's setting, and ends the table.
-fn readme_keys() -> Vec<(String, String, String, String)> {
+pub(crate) fn readme_keys() -> Vec<(String, String, String, String)> {
     let readme = include_str!("../../README.md");
     let start = readme
         .find("| key | unit | default | meaning |")

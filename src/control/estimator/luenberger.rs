@@ -45,7 +45,21 @@ pub(super) fn design(
     };
     let w = DVector::from_fn(rn.nrows(), |i, _| 1.0 / rn[(i, i)].sqrt());
     let b = d.c.transpose() * &w;
-    let placed = place(&d.ad.transpose(), &b, &poles)?;
+    // The dual pair's controllability is the channels' observability: say so, not that "the
+    // model" is uncontrollable.
+    let placed = place(&d.ad.transpose(), &b, &poles).map_err(|e| match e {
+        Error::NotControllable {
+            rank, n, margin, ..
+        } => Error::Numerical {
+            routine: "luenberger".into(),
+            detail: format!(
+                "the measurement channels, weighted by 1/noise, do not observe the state to \
+                 working precision: the observability rank of (Ad, w^T C) is {rank} of {n} \
+                 (smallest staircase step {margin:.3e})"
+            ),
+        },
+        e => e,
+    })?;
     let predictor: DMatrix<f64> = &placed.gain * w.transpose();
     let m =
         d.ad.clone()

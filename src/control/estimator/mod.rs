@@ -27,6 +27,27 @@ use nalgebra::{Complex, DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{require_positive, Error, Result};
+use crate::format::written;
+
+/// Checks an RMS noise whose square is a channel's variance: it must be a positive double that
+/// neither overflows nor underflows (1e-150 to 1e150).
+pub fn require_noise(field: &str, v: f64) -> Result<()> {
+    require_positive(field, v)?;
+    if (1e-150..=1e150).contains(&v) {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            field,
+            written(v),
+            "must be from 1e-150 to 1e150: its square is the channel's variance, which beyond \
+             overflows to inf or underflows to 0",
+        ))
+    }
+}
+
+/// The largest magnitude of an error pole's real or imaginary part, rad/s (that of
+/// `design.poles`).
+const ESTIMATOR_POLE_MAX: f64 = 1e5;
 
 pub use filtered_derivative::FilteredDerivative;
 pub use full_state::FullState;
@@ -97,16 +118,45 @@ impl EstimatorSpec {
         require_positive("estimator.process_noise", self.process_noise)?;
         if let Some(m) = &self.measurement_noise {
             for (i, &v) in m.iter().enumerate() {
-                require_positive(&format!("estimator.measurement_noise[{i}]"), v)?;
+                require_noise(&format!("estimator.measurement_noise[{i}]"), v)?;
             }
         }
         if let Some(p) = &self.poles {
-            for (i, [re, im]) in p.iter().enumerate() {
-                if !(re.is_finite() && im.is_finite() && *re < 0.0) {
+            let shown = |re: f64, im: f64| format!("[{}, {}]", written(re), written(im));
+            for (i, &[re, im]) in p.iter().enumerate() {
+                if !(re.is_finite() && im.is_finite() && re < 0.0) {
                     return Err(Error::invalid(
                         format!("estimator.poles[{i}]"),
-                        format!("[{re}, {im}]"),
+                        shown(re, im),
                         "must be finite with a negative real part (a stable error pole, rad/s)",
+                    ));
+                }
+                // At 1e308, e^(s h) is 0 or its angle im h is all rounding, and the placement
+                // reports z-plane values nobody wrote.
+                if re.abs().max(im.abs()) > ESTIMATOR_POLE_MAX {
+                    return Err(Error::invalid(
+                        format!("estimator.poles[{i}]"),
+                        shown(re, im),
+                        "each part must be within 1e5 rad/s of 0, as for design.poles: a \
+                         faster pole is beyond the sampled loop's Nyquist frequency (pi/h, \
+                         31416 rad/s at the default step), where z = e^(s h) aliases it",
+                    ));
+                }
+            }
+            // Checked here, on the poles as written: once mapped by e^(s h), an unpaired pole
+            // would be reported as a z-plane value the user never wrote.
+            for (i, &[re, im]) in p.iter().enumerate() {
+                if im != 0.0 && !p.iter().any(|&[r, m]| r == re && m == -im) {
+                    let all: Vec<String> = p.iter().map(|&[r, m]| shown(r, m)).collect();
+                    return Err(Error::invalid(
+                        "estimator.poles",
+                        format!("[{}]", all.join(", ")),
+                        format!(
+                            "complex poles must come in conjugate pairs: entry {i}, {}, has no \
+                             partner {}",
+                            shown(re, im),
+                            shown(re, -im)
+                        ),
                     ));
                 }
             }
