@@ -10,6 +10,7 @@ mod laws;
 mod laws_compare;
 mod linalg;
 mod merge_fuzz;
+mod merge_memory;
 mod model;
 mod paper;
 mod ranges;

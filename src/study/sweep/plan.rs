@@ -235,9 +235,8 @@ impl Plan {
     /// 850 bytes each (measured) and 8 more per drawn value, asked of the system in one block
     /// (as a run's signals are, and for the same reason: see the README).
     pub fn check_record_memory(&self, planned: usize) -> Result<()> {
-        let per = BYTES_PER_RECORD as u128 + 8 * self.meta.drawn_columns.len() as u128;
-        let bytes = usize::try_from(per * planned as u128).unwrap_or(usize::MAX);
-        if Vec::<u8>::new().try_reserve_exact(bytes).is_ok() {
+        let (per, bytes) = record_bytes(&self.meta, planned);
+        if fits(bytes) {
             return Ok(());
         }
         Err(Error::OutOfMemory {
@@ -254,6 +253,20 @@ impl Plan {
     pub fn shared(&self) -> (bool, bool, bool) {
         (self.sharing.design, self.sharing.plant, self.sharing.table)
     }
+}
+
+/// The bytes a sweep keeps per record ([`BYTES_PER_RECORD`] and 8 per drawn value) and for
+/// `records` of them (saturated at `usize::MAX`).
+pub(crate) fn record_bytes(meta: &SweepMeta, records: usize) -> (u128, usize) {
+    let per = BYTES_PER_RECORD as u128 + 8 * meta.drawn_columns.len() as u128;
+    let bytes = usize::try_from(per * records as u128).unwrap_or(usize::MAX);
+    (per, bytes)
+}
+
+/// Whether the system grants `bytes` in one block: asked for and given back at once, so that
+/// a run that cannot fit is refused before its work, not killed while it fills its memory.
+pub(crate) fn fits(bytes: usize) -> bool {
+    Vec::<u8>::new().try_reserve_exact(bytes).is_ok()
 }
 
 /// Scenario `s` with the command line's `samples` and `seed` written into its `[sweep]`.

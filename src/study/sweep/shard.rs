@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::meta::SweepMeta;
-use super::plan::spec_hash;
+use super::plan::{fits, record_bytes, spec_hash};
 use super::records::{columns, read_samples, SampleRecord};
 use crate::error::{Error, Result};
 use crate::output::atomic::INTERRUPTED_DIR;
@@ -224,6 +224,17 @@ fn validate(m: &ShardManifest) -> std::result::Result<(), String> {
             meta.spec_hash
         ));
     }
+    // The counts are the resolved scenario's, which the hash covers.
+    let sweep = &meta.scenario["sweep"];
+    if sweep["samples"].as_u64() != u64::try_from(meta.samples_per_point).ok()
+        || sweep["seed"].as_u64() != Some(meta.seed)
+    {
+        return Err(format!(
+            "samples_per_point {} and seed {} are not the scenario's sweep.samples {} and \
+             sweep.seed {}",
+            meta.samples_per_point, meta.seed, sweep["samples"], sweep["seed"]
+        ));
+    }
     let shard = m.shard;
     if shard.index < 1 || shard.index > shard.count {
         return Err(format!("shard {shard} is not K/N with 1 <= K <= N"));
@@ -318,7 +329,27 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(SweepMeta, Vec<SampleRecord>)> {
     check_each_shard_once(dirs, &manifests)?;
     let meta = manifests[0].sweep.clone();
     let total = meta.total_samples;
-    let mut records = Vec::with_capacity(total);
+    // Every shard's records are kept until the statistics and samples.csv are written: asked
+    // of the system before any samples.csv is read, as a sweep does before its samples run.
+    let memory = || {
+        let (per, bytes) = record_bytes(&meta, total);
+        let names: Vec<String> = dirs.iter().map(|d| d.display().to_string()).collect();
+        Error::OutOfMemory {
+            what: format!(
+                "merging the records of the {total} samples ({per} bytes each) of the shards {}",
+                names.join(", ")
+            ),
+            bytes,
+            remedy: "merge on a machine with more memory (the records are kept until the \
+                     statistics and samples.csv are written), or run a sweep of fewer samples"
+                .into(),
+        }
+    };
+    if !fits(record_bytes(&meta, total).1) {
+        return Err(memory());
+    }
+    let mut records = Vec::new();
+    records.try_reserve_exact(total).map_err(|_| memory())?;
     for (dir, m) in dirs.iter().zip(&manifests) {
         verify_checksums(dir, m)?;
         let rs = read_samples(&dir.join("samples.csv"), &meta)?;
@@ -484,7 +515,8 @@ mod tests {
     /// The description of a sweep of one grid point (law 1) and `samples` samples.
     fn meta(samples: usize) -> SweepMeta {
         let version: String = env!("CARGO_PKG_VERSION").into();
-        let scenario = serde_json::json!({ "name": "t" });
+        let scenario =
+            serde_json::json!({ "name": "t", "sweep": { "samples": samples, "seed": 0 } });
         SweepMeta {
             spec_hash: spec_hash(&version, &scenario),
             flexlink_version: version,
