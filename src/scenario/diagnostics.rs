@@ -48,6 +48,10 @@ pub(crate) fn as_written(msg: &str) -> String {
 /// key of an inline table. None for text that is not TOML (the parser's message locates it).
 fn key_at(text: &str, line: usize) -> Option<String> {
     let (from, to) = line_range(text, line)?;
+    // toml_edit's recovery from some syntax errors panics ("setting a key should set a
+    // prefix", found by the `scenario_toml` fuzz target): text that is not TOML is not handed
+    // to it, and its error is located by the parser's span alone.
+    toml::from_str::<toml::Table>(text).ok()?;
     key_offsets(text)
         .into_iter()
         .filter(|(_, offset)| (from..to).contains(offset) && text.as_bytes()[*offset] != b'[')
@@ -301,6 +305,15 @@ fn back_over_parts(text: &str, mut pos: usize, parts: usize) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The `scenario_toml` fuzz target's crash (minimised): a broken table header that made
+    /// toml_edit panic while the error was located. Now an error with its location.
+    #[test]
+    fn a_broken_header_is_an_error_not_a_panic() {
+        let text = "#s (the  run  s,\x0asa\x22 = {Fig. 4 is onein).\x0an.................\x01\x11\x00\x00'.............................................................`\x00\x00\x00 \x0a[condel 7\x00\x00\x00tke\x22 =r.4] }K =5otor voltage\x22\x0a\x0a[cond\x7f\x00\x00\x00\x00\x00\x00\x00ke\x22 =r";
+        let e = crate::scenario::Scenario::from_toml(text, "crash.toml").unwrap_err();
+        assert!(e.to_string().contains("crash.toml: line "), "{e}");
+    }
 
     #[test]
     fn quoted_floats_are_shown_as_written() {

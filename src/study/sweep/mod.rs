@@ -110,6 +110,8 @@ pub use meta::{PointMeta, SweepMeta};
 pub use plan::Plan;
 pub use records::{write_samples, SampleRecord};
 pub use run::Outcome;
+#[doc(hidden)]
+pub use shard::fuzzing;
 pub use shard::{merge, Shard};
 pub(crate) use stats::GroupSummary;
 

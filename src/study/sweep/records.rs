@@ -118,9 +118,22 @@ pub fn write_samples<W: std::io::Write>(
 /// what the writer produces from its values.
 pub(crate) fn read_samples(path: &Path, meta: &SweepMeta) -> Result<Vec<SampleRecord>> {
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut reader = csv::Reader::from_reader(std::io::BufReader::new(file));
+    read_samples_from(
+        std::io::BufReader::new(file),
+        &path.display().to_string(),
+        meta,
+    )
+}
+
+/// [`read_samples`] on any input; `name` names it in messages.
+pub(crate) fn read_samples_from(
+    input: impl std::io::Read,
+    name: &str,
+    meta: &SweepMeta,
+) -> Result<Vec<SampleRecord>> {
+    let mut reader = csv::Reader::from_reader(input);
     let bad = |line: usize, why: String| Error::Output {
-        what: format!("{} (record {line})", path.display()),
+        what: format!("{name} (record {line})"),
         detail: why,
     };
     let header: Vec<String> = reader

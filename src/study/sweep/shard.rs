@@ -286,6 +286,46 @@ fn validate(m: &ShardManifest) -> std::result::Result<(), String> {
     Ok(())
 }
 
+/// Entry points for the fuzz targets of `fuzz/` (cargo-fuzz): merge's readers on bytes.
+#[doc(hidden)]
+pub mod fuzzing {
+    use super::{validate, ShardManifest};
+    use crate::study::sweep::meta::{PointMeta, SweepMeta};
+    use crate::study::sweep::records::{columns, read_samples_from};
+
+    /// The bytes of a `shard.json`, parsed and checked field by field as merge does; why not,
+    /// if they are refused.
+    pub fn shard_json(bytes: &[u8]) -> Result<(), String> {
+        let m: ShardManifest = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
+        validate(&m)
+    }
+
+    /// The bytes of a `samples.csv`, read as merge reads a shard's, for a sweep of one grid
+    /// point, one drawn value and law 1; the number of records read, or why they are refused.
+    pub fn samples_csv(bytes: &[u8]) -> Result<usize, String> {
+        let drawn = vec!["control.gain".to_string()];
+        let meta = SweepMeta {
+            flexlink_version: env!("CARGO_PKG_VERSION").into(),
+            spec_hash: String::new(),
+            scenario: serde_json::Value::Null,
+            seed: 0,
+            samples_per_point: 4,
+            total_samples: 4,
+            grid_keys: Vec::new(),
+            points: vec![PointMeta {
+                values: Vec::new(),
+                cells: Vec::new(),
+                law: "sign".into(),
+            }],
+            columns: columns(&[], &drawn).map_err(|e| e.to_string())?,
+            drawn_columns: drawn,
+        };
+        read_samples_from(bytes, "samples.csv", &meta)
+            .map(|r| r.len())
+            .map_err(|e| e.to_string())
+    }
+}
+
 /// Refuses a directory whose files are not those its `shard.json` lists, byte for byte.
 fn verify_checksums(dir: &Path, m: &ShardManifest) -> Result<()> {
     // samples.csv, the file merge reads, first; then the others, which must be there too.
