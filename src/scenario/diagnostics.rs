@@ -4,7 +4,7 @@ use crate::error::Error;
 
 /// Formats a TOML/serde error with its location and, for an unknown key, a "did you mean".
 pub fn describe_toml_error(e: &toml::de::Error, text: &str) -> String {
-    let msg = e.message().trim().to_string();
+    let msg = as_written(e.message().trim());
     let (location, key) = match e.span() {
         Some(span) => {
             let (line, col) = line_col(text, span.start);
@@ -23,11 +23,35 @@ pub fn describe_toml_error(e: &toml::de::Error, text: &str) -> String {
     format!("{location}{key}{msg}{hint}")
 }
 
+/// serde's message with the numbers it quotes (`floating point `1000...0.0``, 309 digits for
+/// 1e308) as a user would write them.
+pub(crate) fn as_written(msg: &str) -> String {
+    const QUOTE: &str = "floating point `";
+    let mut out = String::with_capacity(msg.len());
+    let mut rest = msg;
+    while let Some(at) = rest.find(QUOTE) {
+        let (head, tail) = rest.split_at(at + QUOTE.len());
+        out.push_str(head);
+        let end = tail.find('`').unwrap_or(tail.len());
+        match tail[..end].parse::<f64>() {
+            Ok(v) => out.push_str(&crate::format::written(v)),
+            Err(_) => out.push_str(&tail[..end]),
+        }
+        rest = &tail[end..];
+    }
+    out.push_str(rest);
+    out
+}
+
 /// The dotted key written on 1-based `line` (`table.key`, with parts that are not bare keys
 /// quoted, as errors name fields), if a key is set on that line: the first one, so the outer
 /// key of an inline table. None for text that is not TOML (the parser's message locates it).
 fn key_at(text: &str, line: usize) -> Option<String> {
     let (from, to) = line_range(text, line)?;
+    // toml_edit's recovery from some syntax errors panics ("setting a key should set a
+    // prefix", found by the `scenario_toml` fuzz target): text that is not TOML is not handed
+    // to it, and its error is located by the parser's span alone.
+    toml::from_str::<toml::Table>(text).ok()?;
     key_offsets(text)
         .into_iter()
         .filter(|(_, offset)| (from..to).contains(offset) && text.as_bytes()[*offset] != b'[')
@@ -104,6 +128,12 @@ pub fn locate(e: Error, text: &str, origin: &str) -> Error {
         Error::InvalidParameter { field, .. } | Error::DimensionMismatch { field, .. } => {
             field.clone()
         }
+        // A derived quantity: located at the first of its keys that the file writes.
+        Error::Derived { keys, .. } => match keys.iter().find(|(k, _)| find_key(text, k).is_some())
+        {
+            Some((k, _)) => k.clone(),
+            None => keys.first().map(|(k, _)| k.clone()).unwrap_or_default(),
+        },
         _ => return e,
     };
     let location = find_key(text, &field)
@@ -275,6 +305,32 @@ fn back_over_parts(text: &str, mut pos: usize, parts: usize) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The `scenario_toml` fuzz target's crash (minimised): a broken table header that made
+    /// toml_edit panic while the error was located. Now an error with its location.
+    #[test]
+    fn a_broken_header_is_an_error_not_a_panic() {
+        let text = "#s (the  run  s,\x0asa\x22 = {Fig. 4 is onein).\x0an.................\x01\x11\x00\x00'.............................................................`\x00\x00\x00 \x0a[condel 7\x00\x00\x00tke\x22 =r.4] }K =5otor voltage\x22\x0a\x0a[cond\x7f\x00\x00\x00\x00\x00\x00\x00ke\x22 =r";
+        let e = crate::scenario::Scenario::from_toml(text, "crash.toml").unwrap_err();
+        assert!(e.to_string().contains("crash.toml: line "), "{e}");
+    }
+
+    #[test]
+    fn quoted_floats_are_shown_as_written() {
+        let long = format!(
+            "invalid type: floating point `1{}.0`, expected usize",
+            "0".repeat(308)
+        );
+        assert_eq!(
+            as_written(&long),
+            "invalid type: floating point `1e308`, expected usize"
+        );
+        assert_eq!(
+            as_written("floating point `0.5` and floating point `-inf`"),
+            "floating point `0.5` and floating point `-inf`"
+        );
+        assert_eq!(as_written("floating point `x"), "floating point `x");
+    }
 
     #[test]
     fn typos_get_a_suggestion() {

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::meta::SweepMeta;
-use super::plan::spec_hash;
+use super::plan::{fits, record_bytes, spec_hash};
 use super::records::{columns, read_samples, SampleRecord};
 use crate::error::{Error, Result};
 use crate::output::atomic::INTERRUPTED_DIR;
@@ -224,6 +224,17 @@ fn validate(m: &ShardManifest) -> std::result::Result<(), String> {
             meta.spec_hash
         ));
     }
+    // The counts are the resolved scenario's, which the hash covers.
+    let sweep = &meta.scenario["sweep"];
+    if sweep["samples"].as_u64() != u64::try_from(meta.samples_per_point).ok()
+        || sweep["seed"].as_u64() != Some(meta.seed)
+    {
+        return Err(format!(
+            "samples_per_point {} and seed {} are not the scenario's sweep.samples {} and \
+             sweep.seed {}",
+            meta.samples_per_point, meta.seed, sweep["samples"], sweep["seed"]
+        ));
+    }
     let shard = m.shard;
     if shard.index < 1 || shard.index > shard.count {
         return Err(format!("shard {shard} is not K/N with 1 <= K <= N"));
@@ -275,6 +286,46 @@ fn validate(m: &ShardManifest) -> std::result::Result<(), String> {
     Ok(())
 }
 
+/// Entry points for the fuzz targets of `fuzz/` (cargo-fuzz): merge's readers on bytes.
+#[doc(hidden)]
+pub mod fuzzing {
+    use super::{validate, ShardManifest};
+    use crate::study::sweep::meta::{PointMeta, SweepMeta};
+    use crate::study::sweep::records::{columns, read_samples_from};
+
+    /// The bytes of a `shard.json`, parsed and checked field by field as merge does; why not,
+    /// if they are refused.
+    pub fn shard_json(bytes: &[u8]) -> Result<(), String> {
+        let m: ShardManifest = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
+        validate(&m)
+    }
+
+    /// The bytes of a `samples.csv`, read as merge reads a shard's, for a sweep of one grid
+    /// point, one drawn value and law 1; the number of records read, or why they are refused.
+    pub fn samples_csv(bytes: &[u8]) -> Result<usize, String> {
+        let drawn = vec!["control.gain".to_string()];
+        let meta = SweepMeta {
+            flexlink_version: env!("CARGO_PKG_VERSION").into(),
+            spec_hash: String::new(),
+            scenario: serde_json::Value::Null,
+            seed: 0,
+            samples_per_point: 4,
+            total_samples: 4,
+            grid_keys: Vec::new(),
+            points: vec![PointMeta {
+                values: Vec::new(),
+                cells: Vec::new(),
+                law: "sign".into(),
+            }],
+            columns: columns(&[], &drawn).map_err(|e| e.to_string())?,
+            drawn_columns: drawn,
+        };
+        read_samples_from(bytes, "samples.csv", &meta)
+            .map(|r| r.len())
+            .map_err(|e| e.to_string())
+    }
+}
+
 /// Refuses a directory whose files are not those its `shard.json` lists, byte for byte.
 fn verify_checksums(dir: &Path, m: &ShardManifest) -> Result<()> {
     // samples.csv, the file merge reads, first; then the others, which must be there too.
@@ -318,7 +369,27 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(SweepMeta, Vec<SampleRecord>)> {
     check_each_shard_once(dirs, &manifests)?;
     let meta = manifests[0].sweep.clone();
     let total = meta.total_samples;
-    let mut records = Vec::with_capacity(total);
+    // Every shard's records are kept until the statistics and samples.csv are written: asked
+    // of the system before any samples.csv is read, as a sweep does before its samples run.
+    let memory = || {
+        let (per, bytes) = record_bytes(&meta, total);
+        let names: Vec<String> = dirs.iter().map(|d| d.display().to_string()).collect();
+        Error::OutOfMemory {
+            what: format!(
+                "merging the records of the {total} samples ({per} bytes each) of the shards {}",
+                names.join(", ")
+            ),
+            bytes,
+            remedy: "merge on a machine with more memory (the records are kept until the \
+                     statistics and samples.csv are written), or run a sweep of fewer samples"
+                .into(),
+        }
+    };
+    if !fits(record_bytes(&meta, total).1) {
+        return Err(memory());
+    }
+    let mut records = Vec::new();
+    records.try_reserve_exact(total).map_err(|_| memory())?;
     for (dir, m) in dirs.iter().zip(&manifests) {
         verify_checksums(dir, m)?;
         let rs = read_samples(&dir.join("samples.csv"), &meta)?;
@@ -484,7 +555,8 @@ mod tests {
     /// The description of a sweep of one grid point (law 1) and `samples` samples.
     fn meta(samples: usize) -> SweepMeta {
         let version: String = env!("CARGO_PKG_VERSION").into();
-        let scenario = serde_json::json!({ "name": "t" });
+        let scenario =
+            serde_json::json!({ "name": "t", "sweep": { "samples": samples, "seed": 0 } });
         SweepMeta {
             spec_hash: spec_hash(&version, &scenario),
             flexlink_version: version,
