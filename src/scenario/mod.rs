@@ -324,7 +324,12 @@ impl Scenario {
             path: origin.to_string(),
             message: crate::scenario::diagnostics::describe_toml_error(&e, text),
         })?;
-        let checked = if scenario.design.poles.is_some() {
+        let explicit_poles = scenario.design.poles.is_some()
+            || scenario
+                .estimator
+                .as_ref()
+                .is_some_and(|e| e.poles.is_some());
+        let checked = if explicit_poles {
             check_pole_pairs(text)
         } else {
             Ok(())
@@ -803,59 +808,41 @@ fn check_size(len: usize, origin: &str) -> Result<()> {
 }
 
 /// Refuses `poles` entries that are not pairs: serde reads `[re, im]` from the first two
-/// numbers of a longer list and would drop the rest without a word. Read again, as lists, only
-/// for scenarios that give explicit poles.
+/// numbers of a longer list and would drop the rest without a word. Read again, as a tree, only
+/// for scenarios that give explicit poles (`design.poles`, `estimator.poles`).
 fn check_pole_pairs(text: &str) -> Result<()> {
-    #[derive(Deserialize)]
-    struct Design {
-        poles: Vec<Vec<toml::Value>>,
-    }
-    #[derive(Deserialize)]
-    struct File {
-        design: Design,
-    }
-    let Ok(file) = toml::from_str::<File>(text) else {
+    match text.parse::<toml::Table>() {
+        Ok(table) => check_tree_pole_pairs(&toml::Value::Table(table)),
         // The scenario was read with its poles, so this cannot fail; if it did, the pairs
         // were read as the scenario says.
-        return Ok(());
-    };
-    for (i, p) in file.design.poles.iter().enumerate() {
-        if p.len() != 2 {
-            let shown: Vec<String> = p.iter().map(|v| v.to_string()).collect();
-            return Err(Error::invalid(
-                format!("design.poles[{i}]"),
-                format!("[{}]", shown.join(", ")),
-                format!(
-                    "must be a pair [re, im] (the real and imaginary part): {} numbers given",
-                    p.len()
-                ),
-            ));
-        }
+        Err(_) => Ok(()),
     }
-    Ok(())
 }
 
-/// [`check_pole_pairs`] on a scenario's tree (a sweep's grid point or sample, whose poles
-/// were set through `[sweep]`): every `design.poles` entry a list of two.
+/// [`check_pole_pairs`] on a scenario's tree (also a sweep's grid point or sample, whose poles
+/// may be set through `[sweep]`): every entry of `design.poles` and `estimator.poles` a list
+/// of two.
 pub(crate) fn check_tree_pole_pairs(tree: &toml::Value) -> Result<()> {
-    let Some(poles) = tree
-        .get("design")
-        .and_then(|d| d.get("poles"))
-        .and_then(|p| p.as_array())
-    else {
-        return Ok(());
-    };
-    for (i, p) in poles.iter().enumerate() {
-        if let Some(p) = p.as_array().filter(|p| p.len() != 2) {
-            let shown: Vec<String> = p.iter().map(|v| v.to_string()).collect();
-            return Err(Error::invalid(
-                format!("design.poles[{i}]"),
-                format!("[{}]", shown.join(", ")),
-                format!(
-                    "must be a pair [re, im] (the real and imaginary part): {} numbers given",
-                    p.len()
-                ),
-            ));
+    for table in ["design", "estimator"] {
+        let Some(poles) = tree
+            .get(table)
+            .and_then(|d| d.get("poles"))
+            .and_then(|p| p.as_array())
+        else {
+            continue;
+        };
+        for (i, p) in poles.iter().enumerate() {
+            if let Some(p) = p.as_array().filter(|p| p.len() != 2) {
+                let shown: Vec<String> = p.iter().map(|v| v.to_string()).collect();
+                return Err(Error::invalid(
+                    format!("{table}.poles[{i}]"),
+                    format!("[{}]", shown.join(", ")),
+                    format!(
+                        "must be a pair [re, im] (the real and imaginary part): {} numbers given",
+                        p.len()
+                    ),
+                ));
+            }
         }
     }
     Ok(())
