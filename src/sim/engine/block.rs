@@ -326,13 +326,5 @@ pub(super) fn run_blocks<const N: usize, L: ControlLaw>(
     )?;
     blocks.finish()?;
     let metrics = acc.finish();
-    Ok(StreamedRun {
-        samples: end.samples,
-        diverged: end.diverged_at.is_some(),
-        diverged_at: end.diverged_at,
-        t_end: end.samples as f64 * h,
-        z_end: end.z,
-        x_end: end.x.to_vec(),
-        metrics,
-    })
+    Ok(end.summary(h, metrics))
 }

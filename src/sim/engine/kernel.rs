@@ -1,11 +1,12 @@
 //! The loop itself: one exact ZOH step per controller period, monomorphised over the state size.
 
 use super::reference::RefSource;
-use super::{InitialIntegral, SimPlant, SimSettings};
+use super::{InitialIntegral, SimPlant, SimSettings, StreamedRun};
 use crate::control::controller::{ControlOutput, Controller};
 use crate::control::ControlLaw;
 use crate::error::{Error, Result};
 use crate::interrupt::interrupted;
+use crate::sim::Metrics;
 
 /// What the loop does with each accepted sample.
 pub(super) trait Recorder<const N: usize> {
@@ -28,6 +29,21 @@ pub(super) struct LoopEnd<const N: usize> {
     pub(super) diverged_at: Option<f64>,
     pub(super) z: f64,
     pub(super) x: [f64; N],
+}
+
+impl<const N: usize> LoopEnd<N> {
+    /// The run that ended here, stepped at `h`, summarised by its `metrics`.
+    pub(super) fn summary(&self, h: f64, metrics: Metrics) -> StreamedRun {
+        StreamedRun {
+            samples: self.samples,
+            diverged: self.diverged_at.is_some(),
+            diverged_at: self.diverged_at,
+            t_end: self.samples as f64 * h,
+            z_end: self.z,
+            x_end: self.x.to_vec(),
+            metrics,
+        }
+    }
 }
 
 /// The plant's ZOH matrices as arrays, `Ad` by columns.

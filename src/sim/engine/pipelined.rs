@@ -259,13 +259,5 @@ pub(super) fn run_pipelined<const N: usize, L: ControlLaw>(
         .as_mut()
         .map(MetricAccumulator::finish)
         .unwrap_or_default();
-    Ok(StreamedRun {
-        samples: end.samples,
-        diverged: end.diverged_at.is_some(),
-        diverged_at: end.diverged_at,
-        t_end: end.samples as f64 * h,
-        z_end: end.z,
-        x_end: end.x.to_vec(),
-        metrics,
-    })
+    Ok(end.summary(h, metrics))
 }

@@ -78,13 +78,5 @@ pub(super) fn run_streamed<const N: usize, L: ControlLaw>(
         }
     };
     let metrics = rec.acc.finish();
-    Ok(StreamedRun {
-        samples: end.samples,
-        diverged: end.diverged_at.is_some(),
-        diverged_at: end.diverged_at,
-        t_end: end.samples as f64 * h,
-        z_end: end.z,
-        x_end: end.x.to_vec(),
-        metrics,
-    })
+    Ok(end.summary(h, metrics))
 }
