@@ -149,9 +149,7 @@ pub fn compare(
     stage.write("compare.png", &png)?;
     let files = stage.commit()?;
     let mut stdout = table_text(&c.comparison);
-    for f in files {
-        let _ = writeln!(stdout, "wrote {}", f.display());
-    }
+    stdout.push_str(&super::wrote(&files));
     Ok(Printed {
         stdout,
         warnings: Vec::new(),

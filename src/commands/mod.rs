@@ -33,6 +33,14 @@ pub struct Printed {
     pub refused: Option<String>,
 }
 
+/// One line `wrote PATH` per file a command committed, in the order given.
+fn wrote(files: &[std::path::PathBuf]) -> String {
+    files
+        .iter()
+        .map(|f| format!("wrote {}\n", f.display()))
+        .collect()
+}
+
 /// How errors name the scenario a command worked on.
 fn origin(path: Option<&Path>) -> String {
     match path {

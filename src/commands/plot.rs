@@ -159,12 +159,8 @@ pub fn plot(dir: &Path) -> Result<Printed> {
     let plot = read_plot(&dir.join("timeseries.csv"), h, &summary)?;
     let mut stage = Staging::with_lock(lock)?;
     write_run_figures(&mut stage, &plot, &summary)?;
-    let mut stdout = String::new();
-    for f in stage.commit()? {
-        stdout.push_str(&format!("wrote {}\n", f.display()));
-    }
     Ok(Printed {
-        stdout,
+        stdout: super::wrote(&stage.commit()?),
         warnings: Vec::new(),
         refused: None,
     })
@@ -189,12 +185,8 @@ fn plot_sweep(dir: &Path) -> Result<Printed> {
         stage.write(&format!("{}.png", r.stem), &r.png)?;
     }
     stage.write(super::sweep::SWEEP_PAGE, page.as_bytes())?;
-    let mut stdout = String::new();
-    for f in stage.commit()? {
-        stdout.push_str(&format!("wrote {}\n", f.display()));
-    }
     Ok(Printed {
-        stdout,
+        stdout: super::wrote(&stage.commit()?),
         warnings: Vec::new(),
         refused: None,
     })

@@ -126,10 +126,7 @@ pub fn simulate(path: &Path, out: &Path, summary_only: bool, no_plots: bool) -> 
         return Err(stopped_after(&s, "its files were staged", out));
     }
     let files = stage.commit()?;
-    let mut stdout = line;
-    for f in files {
-        stdout.push_str(&format!("wrote {}\n", f.display()));
-    }
+    let stdout = line + &super::wrote(&files);
     Ok(Printed {
         stdout,
         warnings,

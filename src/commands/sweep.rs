@@ -155,9 +155,7 @@ fn report(summary: &SweepSummary, files: &[PathBuf]) -> String {
             }
         );
     }
-    for f in files {
-        let _ = writeln!(t, "wrote {}", f.display());
-    }
+    t.push_str(&super::wrote(files));
     t.trim_end().to_string()
 }
 
