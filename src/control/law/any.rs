@@ -7,8 +7,8 @@ use super::{ControlLaw, LawInput, LqrLaw, SignLaw, SuperTwistingLaw, SwitchingGa
 /// The laws a scenario can name, as one concrete type so the simulation loop is monomorphic.
 ///
 /// Laws 1 and 2 are inlined into the simulator's loop; the super-twisting and LQR laws are
-/// called (their `control` is not inlined), so that the loop the first two compile to is the
-/// one it was before they existed.
+/// called (their `control` is not inlined), on a copy of the state, so that the loop the
+/// first two compile to keeps its state in registers as it did before they existed.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum AnyLaw {
     /// Law 1.
@@ -44,8 +44,8 @@ impl ControlLaw for AnyLaw {
         match self {
             AnyLaw::Sign(l) => l.control_sized(i, x),
             AnyLaw::SwitchingGain(l) => l.control_sized(i, x),
-            AnyLaw::SuperTwisting(l) => l.control(i),
-            AnyLaw::Lqr(l) => l.control(i),
+            AnyLaw::SuperTwisting(l) => on_copy(l, i, x),
+            AnyLaw::Lqr(l) => on_copy(l, i, x),
         }
     }
     fn reset(&mut self) {
@@ -56,4 +56,13 @@ impl ControlLaw for AnyLaw {
             AnyLaw::Lqr(l) => l.reset(),
         }
     }
+}
+
+/// `law.control` (compiled once, not inlined) on a copy of the state `x = input.x`: the same
+/// values, so the same bits, but the simulator's own state is not handed to code it cannot
+/// see, so it can stay in registers from one step to the next instead of in memory.
+#[inline(always)]
+fn on_copy<L: ControlLaw, const N: usize>(law: &mut L, input: &LawInput, x: &[f64; N]) -> f64 {
+    let copy = *x;
+    law.control(&LawInput { x: &copy, ..*input })
 }

@@ -199,7 +199,9 @@ impl ControlLaw for SwitchingGainLaw {
     fn control_sized<const N: usize>(&mut self, i: &LawInput, x: &[f64; N]) -> f64 {
         let magnitude = self
             .weighted_magnitude_sized(x)
-            .unwrap_or_else(|| self.weighted_magnitude(i.x));
+            // On a copy of the state (the same values): a state handed to code that is not
+            // inlined would have to live in memory in the simulator's loop.
+            .unwrap_or_else(|| self.weighted_magnitude(&{ *x }));
         self.voltage(i, magnitude)
     }
 }

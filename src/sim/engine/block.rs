@@ -9,7 +9,7 @@
 //! draws from it, or fails; a failed sink stops the loop within
 //! [`POLL_EVERY`](super::kernel::POLL_EVERY) steps.
 
-use super::kernel::{closed_loop, deflection, Recorder, Zoh};
+use super::kernel::{closed_loop, Recorder, TipShape, Zoh};
 use super::{sample_count, SimPlant, SimSettings, StreamedRun};
 use crate::control::controller::{ControlOutput, Controller};
 use crate::control::ControlLaw;
@@ -278,15 +278,15 @@ impl<'s, 'a> Blocks<'s, 'a> {
 }
 
 /// The paper loop's recorder into [`Blocks`].
-struct BlockRecorder<'b, 's, 'a> {
+struct BlockRecorder<'b, 's, 'a, const N: usize> {
     blocks: &'b mut Blocks<'s, 'a>,
-    tip_shape: &'b [f64],
+    tip: TipShape<N>,
 }
 
-impl<const N: usize> Recorder<N> for BlockRecorder<'_, '_, '_> {
+impl<const N: usize> Recorder<N> for BlockRecorder<'_, '_, '_, N> {
     #[inline(always)]
     fn record(&mut self, k: usize, x: &[f64; N], c: &ControlOutput) {
-        let d = deflection(self.tip_shape, x);
+        let d = self.tip.deflection(x);
         self.blocks.push(k, x, [x[0], c.theta_ref, d, c.u, c.s]);
     }
 
@@ -313,7 +313,7 @@ pub(super) fn run_blocks<const N: usize, L: ControlLaw>(
     let reference = *ctl.reference();
     let mut rec = BlockRecorder {
         blocks: &mut blocks,
-        tip_shape: &plant.tip_shape,
+        tip: TipShape::new(&plant.tip_shape)?,
     };
     let end = closed_loop(
         &zoh,

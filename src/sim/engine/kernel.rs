@@ -262,14 +262,52 @@ pub(super) fn closed_loop_body<
     })
 }
 
-/// Deflection `sum phi_i(L) q_i`, summed left to right from 0.
-#[inline(always)]
-pub(super) fn deflection(tip_shape: &[f64], x: &[f64]) -> f64 {
-    let mut d = 0.0;
-    for (i, phi) in tip_shape.iter().enumerate() {
-        d += phi * x[1 + i];
+/// The tip deflection's weights `phi_i(L)` as an array of the state's size, so that the
+/// loop's state stays in registers (a slice of run-time length makes it index the state in
+/// memory, and the next step then waits on a store and a load).
+#[derive(Clone, Copy)]
+pub(super) struct TipShape<const N: usize> {
+    /// `phi_i(L)` at index `1 + i` (the position of `q_i` in the state), zero elsewhere.
+    weights: [f64; N],
+}
+
+impl<const N: usize> TipShape<N> {
+    /// The weights of `tip_shape` (one per mode, the modes being `x_1 ... x_m`).
+    ///
+    /// Errors: [`Error::DimensionMismatch`] if the modes and their rates do not fit in `N`
+    /// states (`2 m + 1 > N`).
+    pub(super) fn new(tip_shape: &[f64]) -> Result<Self> {
+        let modes = tip_shape.len();
+        if 2 * modes + 1 > N {
+            return Err(Error::DimensionMismatch {
+                field: "tip_shape".to_string(),
+                expected: (N - 1) / 2,
+                found: modes,
+                why: format!(
+                    "a state of {N} entries holds the hub angle and at most {} modes with their rates",
+                    (N - 1) / 2
+                ),
+            });
+        }
+        let mut weights = [0.0; N];
+        weights[1..=modes].copy_from_slice(tip_shape);
+        Ok(Self { weights })
     }
-    d
+
+    /// Deflection `sum phi_i(L) q_i`, summed left to right from 0.
+    ///
+    /// The sum runs over the first `(N - 1) / 2` entries after the hub angle, the weights
+    /// past the modes being zero: a term `0 x_j` is a zero for the finite states the loop
+    /// records, and adding a zero leaves a sum that starts at `+0` unchanged (it is never
+    /// `-0`), so the bits are those of the sum over the modes alone.
+    #[inline(always)]
+    pub(super) fn deflection(&self, x: &[f64; N]) -> f64 {
+        let mut d = 0.0;
+        for (w, x) in self.weights.iter().zip(x).take(1 + (N - 1) / 2).skip(1) {
+            d += w * x;
+        }
+        d
+    }
 }
 
 impl<const N: usize> std::fmt::Debug for Zoh<N> {

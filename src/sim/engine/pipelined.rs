@@ -15,7 +15,7 @@
 use std::cell::{Cell, RefCell};
 use std::sync::mpsc::{channel, Receiver, Sender};
 
-use super::kernel::{closed_loop, deflection, Recorder, Zoh};
+use super::kernel::{closed_loop, Recorder, TipShape, Zoh};
 use super::reference::RefSource;
 use super::streamed::{accumulator, run_streamed};
 use super::{sample_count, MetricScratch, SimPlant, SimSettings, StreamedRun};
@@ -115,14 +115,14 @@ fn fill(points: &mut [RefPoint], spec: &ReferenceSpec, h: f64, start: usize) {
 }
 
 /// Records each sample into the current chunk and hands full chunks to the second thread.
-struct HandOver<'a> {
-    tip_shape: &'a [f64],
+struct HandOver<'a, const N: usize> {
+    tip: TipShape<N>,
     chunk: Box<Samples>,
     jobs: &'a Sender<Job>,
     empty: &'a Receiver<Box<Samples>>,
 }
 
-impl HandOver<'_> {
+impl<const N: usize> HandOver<'_, N> {
     #[cold]
     #[inline(never)]
     fn hand_over(&mut self) {
@@ -133,7 +133,7 @@ impl HandOver<'_> {
     }
 }
 
-impl<const N: usize> Recorder<N> for HandOver<'_> {
+impl<const N: usize> Recorder<N> for HandOver<'_, N> {
     #[inline(always)]
     fn record(&mut self, _k: usize, x: &[f64; N], c: &ControlOutput) {
         let b = &mut *self.chunk;
@@ -141,7 +141,7 @@ impl<const N: usize> Recorder<N> for HandOver<'_> {
         if i < CHUNK {
             b.theta[i] = x[0];
             b.theta_ref[i] = c.theta_ref;
-            b.deflection[i] = deflection(self.tip_shape, x);
+            b.deflection[i] = self.tip.deflection(x);
             b.u[i] = c.u;
             b.s[i] = c.s;
             b.len = i + 1;
@@ -208,6 +208,7 @@ pub(super) fn run_pipelined<const N: usize, L: ControlLaw>(
     let samples = sample_count(h, st.duration)?;
     let spec = *ctl.reference();
     let zoh = Zoh::<N>::new(plant);
+    let tip = TipShape::new(&plant.tip_shape)?;
     let acc = accumulator(scratch, h, ms)?;
     let (job_tx, job_rx) = channel();
     let (ready_tx, ready_rx) = channel();
@@ -234,7 +235,7 @@ pub(super) fn run_pipelined<const N: usize, L: ControlLaw>(
             ready: &ready_rx,
         };
         let mut rec = HandOver {
-            tip_shape: &plant.tip_shape,
+            tip,
             chunk: empty_samples(),
             jobs: &job_tx,
             empty: &empty_rx,

@@ -1,25 +1,25 @@
 //! Runs that keep their signals ([`Run`](super::Run)).
 
-use super::kernel::{closed_loop, deflection, Recorder, Zoh};
+use super::kernel::{closed_loop, Recorder, TipShape, Zoh};
 use super::{sample_count, ReferenceTable, Run, SimPlant, SimSettings};
 use crate::control::controller::{ControlOutput, Controller};
 use crate::control::ControlLaw;
 use crate::error::{Error, Result};
 
 /// Records the signals of [`Run`].
-pub(super) struct FullRecorder<'a> {
+pub(super) struct FullRecorder<'a, const N: usize> {
     out: &'a mut Run,
-    tip_shape: &'a [f64],
+    tip: TipShape<N>,
     every: usize,
 }
 
-impl<const N: usize> Recorder<N> for FullRecorder<'_> {
+impl<const N: usize> Recorder<N> for FullRecorder<'_, N> {
     #[inline(always)]
     fn record(&mut self, k: usize, x: &[f64; N], c: &ControlOutput) {
         let out = &mut *self.out;
         out.theta.push(x[0]);
         out.theta_ref.push(c.theta_ref);
-        out.deflection.push(deflection(self.tip_shape, x));
+        out.deflection.push(self.tip.deflection(x));
         out.u.push(c.u);
         out.s.push(c.s);
         if k.is_multiple_of(self.every) {
@@ -100,7 +100,7 @@ pub(super) fn run_recorded<const N: usize, L: ControlLaw>(
             .map_err(|_| fail())?;
         let mut rec = FullRecorder {
             out: &mut out,
-            tip_shape: &plant.tip_shape,
+            tip: TipShape::new(&plant.tip_shape)?,
             every,
         };
         match table {

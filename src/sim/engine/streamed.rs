@@ -1,7 +1,7 @@
 //! Runs summarised by their metrics as they proceed
 //! ([`simulate_with_metrics`](super::simulate_with_metrics)).
 
-use super::kernel::{closed_loop, deflection, Recorder, Zoh};
+use super::kernel::{closed_loop, Recorder, TipShape, Zoh};
 use super::{sample_count, MetricScratch, ReferenceTable, SimPlant, SimSettings, StreamedRun};
 use crate::control::controller::{ControlOutput, Controller};
 use crate::control::ControlLaw;
@@ -9,16 +9,16 @@ use crate::error::Result;
 use crate::sim::metrics::{MetricAccumulator, MetricSettings};
 
 /// Feeds each sample to the metrics (nothing kept, nothing allocated).
-pub(super) struct MetricRecorder<'a> {
-    pub(super) tip_shape: &'a [f64],
+pub(super) struct MetricRecorder<'a, const N: usize> {
+    pub(super) tip: TipShape<N>,
     pub(super) acc: &'a mut MetricAccumulator,
 }
 
-impl<const N: usize> Recorder<N> for MetricRecorder<'_> {
+impl<const N: usize> Recorder<N> for MetricRecorder<'_, N> {
     #[inline(always)]
     fn record(&mut self, _k: usize, x: &[f64; N], c: &ControlOutput) {
         self.acc
-            .push(x[0], c.theta_ref, deflection(self.tip_shape, x), c.u, c.s);
+            .push(x[0], c.theta_ref, self.tip.deflection(x), c.u, c.s);
     }
 }
 
@@ -51,7 +51,7 @@ pub(super) fn run_streamed<const N: usize, L: ControlLaw>(
     let zoh = Zoh::<N>::new(plant);
     let acc = accumulator(scratch, h, ms)?;
     let mut rec = MetricRecorder {
-        tip_shape: &plant.tip_shape,
+        tip: TipShape::new(&plant.tip_shape)?,
         acc,
     };
     let end = match table {

@@ -194,6 +194,18 @@ fn the_loop_is_the_documented_recurrence_bit_for_bit() {
             (run.s[k].to_bits(), run.u[k].to_bits()),
             "sample {k}"
         );
+        // The tip deflection over the modes alone, left to right from 0 (the loop's weights
+        // run over a fixed number of states, zero past the modes).
+        let d = plant
+            .tip_shape
+            .iter()
+            .enumerate()
+            .fold(0.0, |acc, (i, phi)| acc + phi * x[1 + i]);
+        assert_eq!(
+            d.to_bits(),
+            run.deflection[k].to_bits(),
+            "deflection, sample {k}"
+        );
         z += h * (r.theta - x[0]);
         let mut next = vec![0.0; n];
         for (i, out) in next.iter_mut().enumerate() {
@@ -339,4 +351,27 @@ fn memory_beyond_any_machine_is_refused_with_what_it_needs() {
             && e.contains("`simulation.duration`"),
         "{e}"
     );
+}
+
+#[test]
+fn a_tip_shape_with_more_modes_than_the_state_holds_is_an_error_with_the_sizes() {
+    use super::kernel::TipShape;
+    // Six states hold the hub angle and two modes with their rates.
+    assert!(TipShape::<6>::new(&[1.0, 2.0]).is_ok());
+    match TipShape::<6>::new(&[1.0, 2.0, 3.0]) {
+        Err(Error::DimensionMismatch {
+            field,
+            expected,
+            found,
+            ..
+        }) => assert_eq!((field.as_str(), expected, found), ("tip_shape", 2, 3)),
+        Err(e) => panic!("wrong error: {e}"),
+        Ok(_) => panic!("three modes in six states accepted"),
+    }
+    // Seven states hold at most three modes with their rates.
+    assert!(TipShape::<7>::new(&[1.0, 2.0, 3.0]).is_ok());
+    assert!(TipShape::<7>::new(&[1.0, 2.0, 3.0, 4.0]).is_err());
+    let tip = TipShape::<7>::new(&[0.5, -0.25]).unwrap();
+    let x = [9.0, 2.0, 4.0, 7.0, 7.0, 7.0, 7.0];
+    assert_eq!(tip.deflection(&x), 0.5 * 2.0 - 0.25 * 4.0);
 }

@@ -51,6 +51,8 @@
 use crate::error::Result;
 
 mod accumulator;
+#[cfg(target_arch = "x86_64")]
+mod avx;
 #[cfg(test)]
 mod block_tests;
 mod result;

@@ -15,6 +15,9 @@ use super::sums::{Neumaier, SumOfSquares, BIG, SMALL};
 use super::MetricSettings;
 use wide::f64x4;
 
+#[cfg(target_arch = "x86_64")]
+use super::avx;
+
 /// Samples per block of the accumulator's buffer (its arrays stay in the first-level cache).
 pub(super) const BLOCK: usize = 512;
 
@@ -184,12 +187,12 @@ impl Running {
             // SAFETY: the processor supports AVX2, checked just above.
             unsafe { self.push_lanes_avx2(b) }
         } else {
-            self.push_lanes(b)
+            self.push_lanes::<false>(b)
         };
         #[cfg(not(target_arch = "x86_64"))]
         let done = {
             let _ = wide;
-            self.push_lanes(b)
+            self.push_lanes::<false>(b)
         };
         if !done {
             for i in 0..b.theta.len() {
@@ -206,14 +209,17 @@ impl Running {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn push_lanes_avx2(&mut self, b: BlockRef<'_>) -> bool {
-        self.push_lanes(b)
+        self.push_lanes::<true>(b)
     }
 
     /// The fast path of [`push_part`](Self::push_part), for samples all on one side of
     /// `residual_from`: adds them and returns true, or returns false and leaves the state
     /// as it was if some `d` or `u` is not of middle size or zero.
+    ///
+    /// With `AVX` (only from [`push_lanes_avx2`](Self::push_lanes_avx2)), the in-order sums
+    /// and the finiteness and maxima passes are those of [`avx`](super::avx), the same bits.
     #[inline(always)]
-    fn push_lanes(&mut self, b: BlockRef<'_>) -> bool {
+    fn push_lanes<const AVX: bool>(&mut self, b: BlockRef<'_>) -> bool {
         // The lanes add every square to the middle range of Blue's sums: exact when every
         // term is of middle size or zero (a zero adds nothing in any range); otherwise the
         // block goes one sample at a time.
@@ -223,11 +229,9 @@ impl Running {
         let len = b.theta.len();
         let k0 = self.n;
         let part = usize::from(k0 >= self.residual_from);
-        let mut e = [0.0; BLOCK];
-        let e = &mut e[..len];
-        for ((e, &r), &y) in e.iter_mut().zip(b.theta_ref).zip(b.theta) {
-            *e = r - y;
-        }
+        // The errors e = θ_ref - θ are formed where they are used (a subtraction is cheaper
+        // than a block of them kept in memory).
+        let error = |i: usize| b.theta_ref[i] - b.theta[i];
 
         // The sums in sample order: (|e|, e², d², u²) in four lanes, the variation beside.
         let dsq = &mut self.deflection_squares[part].middle;
@@ -245,18 +249,47 @@ impl Running {
         let mut previous = self.previous_u;
         let start = if k0 == 0 {
             self.first_u = b.u[0];
-            lanes.add(terms(e[0], b.deflection[0], b.u[0]));
+            lanes.add(terms(error(0), b.deflection[0], b.u[0]));
             previous = b.u[0];
             1
         } else {
             0
         };
-        for ((&e, &d), &u) in e[start..]
+        #[allow(unused_mut)]
+        let mut from = start;
+        #[cfg(target_arch = "x86_64")]
+        if AVX {
+            let mut sums = [0.0, 0.0, 0.0, 0.0].map(|_| super::sums::Neumaier::default());
+            let (t, c) = (lanes.total.to_array(), lanes.compensation.to_array());
+            for (s, (t, c)) in sums.iter_mut().zip(t.into_iter().zip(c)) {
+                s.total = t;
+                s.compensation = c;
+            }
+            let slices = [
+                &b.theta_ref[start..],
+                &b.theta[start..],
+                &b.deflection[start..],
+                &b.u[start..],
+            ];
+            // SAFETY: `AVX` is set only by `push_lanes_avx2`, which requires AVX2.
+            let (done, last) =
+                unsafe { avx::in_order_sums(&mut sums, &mut variation, previous, slices) };
+            if done > 0 {
+                previous = last;
+            }
+            from += done;
+            lanes = Lanes {
+                total: f64x4::new(sums.map(|s| s.total)),
+                compensation: f64x4::new(sums.map(|s| s.compensation)),
+            };
+        }
+        for (((&r, &y), &d), &u) in b.theta_ref[from..]
             .iter()
-            .zip(&b.deflection[start..])
-            .zip(&b.u[start..])
+            .zip(&b.theta[from..])
+            .zip(&b.deflection[from..])
+            .zip(&b.u[from..])
         {
-            lanes.add(terms(e, d, u));
+            lanes.add(terms(r - y, d, u));
             variation.add((u - previous).abs());
             previous = u;
         }
@@ -270,20 +303,23 @@ impl Running {
         self.variation = variation;
 
         // Order-free: maxima, finiteness, counts.
-        self.last_error = e[len - 1];
-        self.errors_finite &= all_finite(e);
-        self.max_abs_error = max_abs(self.max_abs_error, e);
-        self.theta_finite &= all_finite(b.theta);
+        self.last_error = error(len - 1);
+        let (finite, largest) = finite_max_abs_difference::<AVX>(b.theta_ref, b.theta);
+        self.errors_finite &= finite;
+        self.max_abs_error = max(self.max_abs_error, largest);
+        self.theta_finite &= finite_max_abs::<AVX>(b.theta).0;
         if let Some(sr) = &mut self.step_response {
             sr.push_block(k0, b.theta);
         }
-        self.deflection_finite[part] &= all_finite(b.deflection);
-        self.max_abs_deflection[part] = max_abs(self.max_abs_deflection[part], b.deflection);
-        self.u_finite &= all_finite(b.u);
-        self.max_abs_u = max_abs(self.max_abs_u, b.u);
+        let (finite, largest) = finite_max_abs::<AVX>(b.deflection);
+        self.deflection_finite[part] &= finite;
+        self.max_abs_deflection[part] = max(self.max_abs_deflection[part], largest);
+        let (finite, largest) = finite_max_abs::<AVX>(b.u);
+        self.u_finite &= finite;
+        self.max_abs_u = max(self.max_abs_u, largest);
         let first_u = self.first_u;
         self.u_constant &= b.u[start..].iter().all(|&u| u == first_u);
-        self.s_finite &= all_finite(b.s);
+        self.s_finite &= finite_max_abs::<AVX>(b.s).0;
         let band = self.settings.sliding_band;
         self.sliding += b.s.iter().filter(|s| s.abs() <= band).count();
         let opposite = |s0: f64, s: f64| (s0 > 0.0 && s < 0.0) || (s0 < 0.0 && s > 0.0);
@@ -368,42 +404,53 @@ fn middle_or_zero(x: &[f64]) -> bool {
         == 0
 }
 
-/// Whether every sample is finite, by one probe per lane: `0 x` is NaN exactly for a
-/// non-finite `x`, and NaN propagates through the sum of zeros.
+/// Whether every `x_k` is finite, and `max_k |x_k|` by [`max`] (0 for none): on AVX2
+/// ([`avx::finite_max_abs`]) with `AVX`, else in four portable lanes. Neither result depends
+/// on the order (a NaN is passed over by the maximum and caught by the finiteness).
 #[inline(always)]
-fn all_finite(x: &[f64]) -> bool {
+fn finite_max_abs<const AVX: bool>(x: &[f64]) -> (bool, f64) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        // SAFETY: `AVX` is set only in the AVX2 build of the block pass.
+        return unsafe { avx::finite_max_abs(x) };
+    }
+    finite_max_abs_of(x.len(), |i| x[i])
+}
+
+/// As [`finite_max_abs`] on the differences `a_k - b_k` (slices of one length).
+#[inline(always)]
+fn finite_max_abs_difference<const AVX: bool>(a: &[f64], b: &[f64]) -> (bool, f64) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        // SAFETY: as in `finite_max_abs`.
+        return unsafe { avx::finite_max_abs_difference(a, b) };
+    }
+    finite_max_abs_of(a.len().min(b.len()), |i| a[i] - b[i])
+}
+
+/// The portable pass behind both, over `x(0), ..., x(n - 1)`: the finiteness by one probe
+/// per lane (`0 x` is NaN exactly for a non-finite `x`, and NaN propagates through the sum of
+/// zeros), the maximum in four lanes.
+#[inline(always)]
+fn finite_max_abs_of(n: usize, x: impl Fn(usize) -> f64) -> (bool, f64) {
     let mut probe = [0.0; 4];
-    let chunks = x.chunks_exact(4);
-    let rest = chunks.remainder();
-    for c in chunks {
+    let mut lanes = [0.0; 4];
+    let whole = n / 4 * 4;
+    for i in (0..whole).step_by(4) {
         for j in 0..4 {
-            probe[j] += 0.0 * c[j];
+            let v = x(i + j);
+            probe[j] += 0.0 * v;
+            lanes[j] = max(lanes[j], v.abs());
         }
     }
     let mut p = (probe[0] + probe[1]) + (probe[2] + probe[3]);
-    for &v in rest {
-        p += 0.0 * v;
-    }
-    !p.is_nan()
-}
-
-/// `max(m, max_k |x_k|)` by [`max`], in four lanes: the maximum of a set does not depend on
-/// the order (but for NaN, which the finiteness flags discard).
-#[inline(always)]
-fn max_abs(m: f64, x: &[f64]) -> f64 {
-    let mut lanes = [m; 4];
-    let chunks = x.chunks_exact(4);
-    let rest = chunks.remainder();
-    for c in chunks {
-        for j in 0..4 {
-            lanes[j] = max(lanes[j], c[j].abs());
-        }
-    }
     let mut out = max(max(lanes[0], lanes[1]), max(lanes[2], lanes[3]));
-    for &v in rest {
+    for i in whole..n {
+        let v = x(i);
+        p += 0.0 * v;
         out = max(out, v.abs());
     }
-    out
+    (!p.is_nan(), out)
 }
 
 /// `max(m, x)` by one comparison (a NaN `x` leaves `m`: the metrics reading it are discarded
