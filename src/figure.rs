@@ -202,6 +202,20 @@ impl Panel {
         self
     }
 
+    /// Fixes the y range to that of the finite values of `y` with head room above them for
+    /// the legend (45 % of their span, 5 % below): for zoom panels, whose switching band fills
+    /// every corner. Unchanged if `y` has no finite value.
+    pub fn with_legend_headroom(self, y: &[f64]) -> Self {
+        let finite = || y.iter().copied().filter(|v| v.is_finite());
+        let lo = finite().fold(f64::INFINITY, f64::min);
+        let hi = finite().fold(f64::NEG_INFINITY, f64::max);
+        if !(lo.is_finite() && hi.is_finite()) {
+            return self;
+        }
+        let span = (hi - lo).max(1e-12 * hi.abs().max(1e-12));
+        self.with_y_range(lo - 0.05 * span, hi + 0.45 * span)
+    }
+
     /// Uses a logarithmic y axis.
     pub fn with_log_y(mut self) -> Self {
         self.log_y = true;
@@ -271,4 +285,30 @@ pub struct Rendered {
     pub svg: String,
     /// PNG bytes.
     pub png: Vec<u8>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn legend_headroom_puts_the_data_in_the_lower_two_thirds() {
+        let p = Panel::xy("", "", "", Vec::new()).with_legend_headroom(&[0.5, f64::NAN, 1.5]);
+        let (lo, hi) = p.y_range.unwrap();
+        assert!(
+            (lo - 0.45).abs() < 1e-15 && (hi - 1.95).abs() < 1e-15,
+            "{lo} {hi}"
+        );
+        // The data's top at (1.5 - 0.45) / (1.95 - 0.45) = 70 % of the height: the upper
+        // 30 % is free for the legend.
+        assert!(((1.5 - lo) / (hi - lo) - 0.7).abs() < 1e-12);
+        // A constant signal still gets a range; no finite value leaves the range as it was.
+        let (lo, hi) = Panel::xy("", "", "", Vec::new())
+            .with_legend_headroom(&[2.0, 2.0])
+            .y_range
+            .unwrap();
+        assert!(lo < 2.0 && hi > 2.0);
+        let p = Panel::xy("", "", "", Vec::new()).with_legend_headroom(&[f64::NAN]);
+        assert_eq!(p.y_range, None);
+    }
 }

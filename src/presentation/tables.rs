@@ -227,9 +227,13 @@ pub fn run_line(r: &RunSummary) -> String {
     let (s, m) = (r.scenario, r.metrics);
     // M is a gain of laws 1 and 2 only; the other laws' gains are in the design report.
     let gains = match (&r.design.super_twisting, &r.design.lqr) {
-        (Some(st), _) => format!("k1 = {}, k2 = {}", st.k1, st.k2),
+        (Some(st), _) => format!(
+            "k1 = {}, k2 = {}",
+            crate::format::written(st.k1),
+            crate::format::written(st.k2)
+        ),
         (None, Some(_)) => "LQR gain in summary.json".to_string(),
-        (None, None) => format!("M = {} V", s.control.gain),
+        (None, None) => format!("M = {} V", crate::format::written(s.control.gain)),
     };
     format!(
         "{}: law {}, {gains}, {} controller periods, {}; final error {}, max |u| {}, TV(u) {}, residual tip RMS {}\n",

@@ -8,7 +8,13 @@ pub fn describe_toml_error(e: &toml::de::Error, text: &str) -> String {
     let (location, key) = match e.span() {
         Some(span) => {
             let (line, col) = line_col(text, span.start);
-            (format!("line {line}, column {col}: "), key_at(text, line))
+            // A file with a key set twice is not TOML, so the key is read off the span.
+            let key = key_at(text, line).or_else(|| {
+                msg.starts_with("duplicate key")
+                    .then(|| duplicated_key(text, span))
+                    .flatten()
+            });
+            (format!("line {line}, column {col}: "), key)
         }
         None => (String::new(), None),
     };
@@ -57,6 +63,26 @@ fn key_at(text: &str, line: usize) -> Option<String> {
         .filter(|(_, offset)| (from..to).contains(offset) && text.as_bytes()[*offset] != b'[')
         .min_by_key(|(_, offset)| *offset)
         .map(|(path, _)| dotted(&path))
+}
+
+/// The key a "duplicate key" error's `span` covers, as written, after the table header above
+/// it (`[control]` and `gain` give `control.gain`); None if the span is not a key on one line.
+fn duplicated_key(text: &str, span: std::ops::Range<usize>) -> Option<String> {
+    let written = text.get(span.clone())?.trim();
+    if written.is_empty() || written.contains(['\n', '=', '[']) {
+        return None;
+    }
+    let header = text[..span.start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .and_then(|l| l.trim_start_matches('[').split(']').next())
+        .map(|t| t.trim().to_string());
+    Some(match header {
+        Some(table) if !table.is_empty() => format!("{table}.{written}"),
+        _ => written.to_string(),
+    })
 }
 
 /// The byte range of 1-based `line`, without its newline.
@@ -313,6 +339,24 @@ mod tests {
         let text = "#s (the  run  s,\x0asa\x22 = {Fig. 4 is onein).\x0an.................\x01\x11\x00\x00'.............................................................`\x00\x00\x00 \x0a[condel 7\x00\x00\x00tke\x22 =r.4] }K =5otor voltage\x22\x0a\x0a[cond\x7f\x00\x00\x00\x00\x00\x00\x00ke\x22 =r";
         let e = crate::scenario::Scenario::from_toml(text, "crash.toml").unwrap_err();
         assert!(e.to_string().contains("crash.toml: line "), "{e}");
+    }
+
+    #[test]
+    fn a_duplicate_key_is_named_with_its_table() {
+        for (text, key, line) in [
+            ("[control]\ngain = 1.0\ngain = 2.0\n", "`control.gain`", 3),
+            ("name = \"a\"\nname = \"b\"\n", "`name`", 2),
+            (
+                "[simulation] # a comment\nstep = 1e-4\n\n  step = 2e-4\n",
+                "`simulation.step`",
+                4,
+            ),
+        ] {
+            let e = crate::scenario::Scenario::from_toml(text, "dup.toml").unwrap_err();
+            let m = e.to_string();
+            assert!(m.contains(&format!("line {line}, ")), "{m}");
+            assert!(m.contains(key) && m.contains("duplicate key"), "{m}");
+        }
     }
 
     #[test]

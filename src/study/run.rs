@@ -279,9 +279,11 @@ impl RunPlot {
                         ),
                         "time t [s]",
                         "u [V]",
-                        vec![Series::step("u, every recorded sample", zt, zu).with_color(0)],
+                        vec![Series::step("u, every recorded sample", zt, zu.clone())
+                            .with_color(0)],
                     )
-                    .with_x_range(lo, hi),
+                    .with_x_range(lo, hi)
+                    .with_legend_headroom(&zu),
                 );
             }
         }

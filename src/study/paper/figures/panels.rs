@@ -13,26 +13,6 @@ pub(crate) const ZOOM_START: f64 = 1.0;
 /// are visible.
 pub(crate) const ZOOM_LENGTH: f64 = 0.005;
 
-/// Y range of `y` with head room above the data for the legend (zoom panels, whose switching
-/// band fills every corner).
-fn with_headroom(y: &[f64]) -> Option<(f64, f64)> {
-    let lo = y
-        .iter()
-        .copied()
-        .filter(|v| v.is_finite())
-        .fold(f64::INFINITY, f64::min);
-    let hi = y
-        .iter()
-        .copied()
-        .filter(|v| v.is_finite())
-        .fold(f64::NEG_INFINITY, f64::max);
-    if !(lo.is_finite() && hi.is_finite()) {
-        return None;
-    }
-    let span = (hi - lo).max(1e-12 * hi.abs().max(1e-12));
-    Some((lo - 0.05 * span, hi + 0.45 * span))
-}
-
 pub(super) fn slice(t: &[f64], y: &[f64], lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
     let i0 = t.partition_point(|v| *v < lo);
     let i1 = t.partition_point(|v| *v <= hi);
@@ -57,8 +37,7 @@ pub(super) fn u_panels(r: &StudyRun, label: &str, color: usize) -> (Panel, Panel
         vec![Series::step(format!("u ({label})"), t.clone(), u.clone()).with_color(color)],
     );
     let (zt, zu) = slice(&t, u, ZOOM_START, ZOOM_START + ZOOM_LENGTH);
-    let range = with_headroom(&zu);
-    let mut zoom = Panel::xy(
+    let zoom = Panel::xy(
         format!(
             "u, {label}: {} ms zoom from t = {} s",
             short(ZOOM_LENGTH * 1e3),
@@ -66,12 +45,10 @@ pub(super) fn u_panels(r: &StudyRun, label: &str, color: usize) -> (Panel, Panel
         ),
         "time t [s]",
         "u [V]",
-        vec![Series::step(format!("u ({label}), every sample"), zt, zu).with_color(color)],
+        vec![Series::step(format!("u ({label}), every sample"), zt, zu.clone()).with_color(color)],
     )
-    .with_x_range(ZOOM_START, ZOOM_START + ZOOM_LENGTH);
-    if let Some((lo, hi)) = range {
-        zoom = zoom.with_y_range(lo, hi);
-    }
+    .with_x_range(ZOOM_START, ZOOM_START + ZOOM_LENGTH)
+    .with_legend_headroom(&zu);
     (full, zoom)
 }
 
