@@ -292,7 +292,12 @@ fn the_divergence_test_sees_every_non_finite_value_and_both_bounds() {
         !diverges(&x, &c(1.0, 0.0), &st),
         "large but finite states are no divergence"
     );
-    for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+    // The largest and the smallest finite magnitudes of either sign are finite too (the test
+    // reads the exponent's bits).
+    let edges = [0.1, f64::MAX, -f64::MAX, f64::from_bits(1), -0.0, -f64::MIN_POSITIVE];
+    assert!(!diverges(&edges, &c(-f64::MAX.min(9.0), 0.0), &st));
+    assert!(!diverges(&edges, &c(-0.0, 0.0), &st));
+    for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN, -f64::NAN] {
         for i in 0..4 {
             let mut y = x;
             y[i] = bad;
