@@ -294,7 +294,14 @@ fn the_divergence_test_sees_every_non_finite_value_and_both_bounds() {
     );
     // The largest and the smallest finite magnitudes of either sign are finite too (the test
     // reads the exponent's bits).
-    let edges = [0.1, f64::MAX, -f64::MAX, f64::from_bits(1), -0.0, -f64::MIN_POSITIVE];
+    let edges = [
+        0.1,
+        f64::MAX,
+        -f64::MAX,
+        f64::from_bits(1),
+        -0.0,
+        -f64::MIN_POSITIVE,
+    ];
     assert!(!diverges(&edges, &c(-f64::MAX.min(9.0), 0.0), &st));
     assert!(!diverges(&edges, &c(-0.0, 0.0), &st));
     for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN, -f64::NAN] {
