@@ -15,9 +15,10 @@ use std::arch::x86_64::*;
 use super::sums::Neumaier;
 
 /// The in-order sums of samples `0, 1, ..., 4 m - 1` of the slices (`m` the whole quads in
-/// the shortest): `(|e|, e², d², u²)` into the four compensated sums `sums` (each as
-/// [`Neumaier::add`], one sample after the other), `|u_k - u_(k-1)|` into `variation`, with
-/// `previous` the `u` before the first. Returns the samples added (`4 m`) and the last `u`.
+/// the shortest): `(|e|, e², d², u²)` into four compensated sums given by their `[totals,
+/// compensations]` (each as [`Neumaier::add`], one sample after the other), `|u_k - u_(k-1)|`
+/// into `variation`, with `previous` the `u` before the first. Returns the samples added
+/// (`4 m`) and the last `u` (`previous` if none).
 ///
 /// The terms are formed as the portable loop forms them (`e = r - y`, then `|e|`, `|e| |e|`,
 /// `|d| |d|`, `|u| |u|`), four samples at a time, and transposed so that each sample's four
@@ -27,17 +28,20 @@ use super::sums::Neumaier;
 /// The processor must support AVX2.
 #[target_feature(enable = "avx2")]
 pub(super) unsafe fn in_order_sums(
-    sums: &mut [Neumaier; 4],
+    [totals, compensations]: [&mut [f64; 4]; 2],
     variation: &mut Neumaier,
     previous: f64,
     [r, y, d, u]: [&[f64]; 4],
 ) -> (usize, f64) {
     let n = r.len().min(y.len()).min(d.len()).min(u.len()) / 4 * 4;
     let magnitude = _mm256_castsi256_pd(_mm256_set1_epi64x(i64::MAX));
-    let (t, c): ([f64; 4], [f64; 4]) = (sums.map(|s| s.total), sums.map(|s| s.compensation));
-    // SAFETY: `t` and `c` are four doubles each.
-    let (mut total, mut compensation) =
-        unsafe { (_mm256_loadu_pd(t.as_ptr()), _mm256_loadu_pd(c.as_ptr())) };
+    // SAFETY: `totals` and `compensations` are four doubles each.
+    let (mut total, mut compensation) = unsafe {
+        (
+            _mm256_loadu_pd(totals.as_ptr()),
+            _mm256_loadu_pd(compensations.as_ptr()),
+        )
+    };
     let mut previous = _mm256_set1_pd(previous);
     let mut last = [0.0; 4];
     let mut steps = [0.0; 4];
@@ -91,18 +95,11 @@ pub(super) unsafe fn in_order_sums(
         }
         i += 4;
     }
-    // SAFETY: `t`, `c` and `last` hold four doubles each.
-    let (mut t, mut c) = ([0.0; 4], [0.0; 4]);
+    // SAFETY: `totals`, `compensations` and `last` hold four doubles each.
     unsafe {
-        _mm256_storeu_pd(t.as_mut_ptr(), total);
-        _mm256_storeu_pd(c.as_mut_ptr(), compensation);
+        _mm256_storeu_pd(totals.as_mut_ptr(), total);
+        _mm256_storeu_pd(compensations.as_mut_ptr(), compensation);
         _mm256_storeu_pd(last.as_mut_ptr(), previous);
-    }
-    for (s, (t, c)) in sums.iter_mut().zip(t.into_iter().zip(c)) {
-        *s = Neumaier {
-            total: t,
-            compensation: c,
-        };
     }
     (n, last[0])
 }

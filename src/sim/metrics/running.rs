@@ -259,12 +259,8 @@ impl Running {
         let mut from = start;
         #[cfg(target_arch = "x86_64")]
         if AVX {
-            let mut sums = [0.0, 0.0, 0.0, 0.0].map(|_| super::sums::Neumaier::default());
-            let (t, c) = (lanes.total.to_array(), lanes.compensation.to_array());
-            for (s, (t, c)) in sums.iter_mut().zip(t.into_iter().zip(c)) {
-                s.total = t;
-                s.compensation = c;
-            }
+            let (mut total, mut compensation) =
+                (lanes.total.to_array(), lanes.compensation.to_array());
             let slices = [
                 &b.theta_ref[start..],
                 &b.theta[start..],
@@ -272,15 +268,18 @@ impl Running {
                 &b.u[start..],
             ];
             // SAFETY: `AVX` is set only by `push_lanes_avx2`, which requires AVX2.
-            let (done, last) =
-                unsafe { avx::in_order_sums(&mut sums, &mut variation, previous, slices) };
-            if done > 0 {
-                previous = last;
-            }
-            from += done;
+            let (done, last) = unsafe {
+                avx::in_order_sums(
+                    [&mut total, &mut compensation],
+                    &mut variation,
+                    previous,
+                    slices,
+                )
+            };
+            (from, previous) = (start + done, last);
             lanes = Lanes {
-                total: f64x4::new(sums.map(|s| s.total)),
-                compensation: f64x4::new(sums.map(|s| s.compensation)),
+                total: f64x4::new(total),
+                compensation: f64x4::new(compensation),
             };
         }
         for (((&r, &y), &d), &u) in b.theta_ref[from..]
