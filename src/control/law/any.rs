@@ -8,7 +8,7 @@ use super::{ControlLaw, LawInput, LqrLaw, SignLaw, SuperTwistingLaw, SwitchingGa
 ///
 /// Laws 1 and 2 are inlined into the simulator's loop; the super-twisting and LQR laws are
 /// called (their `control` is not inlined), on a copy of the state, so that the loop the
-/// first two compile to keeps its state in registers as it did before they existed.
+/// first two compile to need not keep its own state in memory for them.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum AnyLaw {
     /// Law 1.

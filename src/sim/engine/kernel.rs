@@ -263,8 +263,8 @@ pub(super) fn closed_loop_body<
 }
 
 /// The tip deflection's weights `phi_i(L)` as an array of the state's size, so that the
-/// loop's state stays in registers (a slice of run-time length makes it index the state in
-/// memory, and the next step then waits on a store and a load).
+/// loop need not index its state in memory (with a slice of run-time length it did, and the
+/// next step then waited on a store and a load).
 #[derive(Clone, Copy)]
 pub(super) struct TipShape<const N: usize> {
     /// `phi_i(L)` at index `1 + i` (the position of `q_i` in the state), zero elsewhere.

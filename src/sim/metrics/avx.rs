@@ -79,14 +79,7 @@ pub(super) unsafe fn in_order_sums(
             _mm256_permute2f128_pd(hi_e, hi_du, 0x31),
         ];
         for v in samples {
-            let t = _mm256_add_pd(total, v);
-            let virtual_v = _mm256_sub_pd(t, total);
-            let error = _mm256_add_pd(
-                _mm256_sub_pd(total, _mm256_sub_pd(t, virtual_v)),
-                _mm256_sub_pd(v, virtual_v),
-            );
-            compensation = _mm256_add_pd(compensation, error);
-            total = t;
+            add_compensated(&mut total, &mut compensation, v);
         }
         // SAFETY: `steps` holds four doubles.
         unsafe { _mm256_storeu_pd(steps.as_mut_ptr(), step) };
@@ -104,8 +97,25 @@ pub(super) unsafe fn in_order_sums(
     (n, last[0])
 }
 
+/// [`Neumaier::add`] of the four lanes of `v` to four compensated sums at once.
+///
+/// # Safety
+/// The processor must support AVX2.
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn add_compensated(total: &mut __m256d, compensation: &mut __m256d, v: __m256d) {
+    let t = _mm256_add_pd(*total, v);
+    let virtual_v = _mm256_sub_pd(t, *total);
+    let error = _mm256_add_pd(
+        _mm256_sub_pd(*total, _mm256_sub_pd(t, virtual_v)),
+        _mm256_sub_pd(v, virtual_v),
+    );
+    *compensation = _mm256_add_pd(*compensation, error);
+    *total = t;
+}
+
 /// Whether every `x_k` is finite, and `max_k |x_k|` (0 for none; NaN passed over): as the
-/// portable `all_finite` and `max_abs`, whose results do not depend on the order.
+/// portable pass of `running::finite_max_abs`, whose results do not depend on the order.
 ///
 /// # Safety
 /// The processor must support AVX2.
@@ -200,14 +210,7 @@ pub(super) unsafe fn compensated_lanes(x: &[f64]) -> ([f64; 8], [f64; 8], usize)
         for h in 0..2 {
             // SAFETY: `i + 8 <= n <= x.len()`.
             let v = unsafe { _mm256_loadu_pd(x.as_ptr().add(i + 4 * h)) };
-            let t = _mm256_add_pd(total[h], v);
-            let virtual_v = _mm256_sub_pd(t, total[h]);
-            let error = _mm256_add_pd(
-                _mm256_sub_pd(total[h], _mm256_sub_pd(t, virtual_v)),
-                _mm256_sub_pd(v, virtual_v),
-            );
-            compensation[h] = _mm256_add_pd(compensation[h], error);
-            total[h] = t;
+            add_compensated(&mut total[h], &mut compensation[h], v);
         }
         i += 8;
     }

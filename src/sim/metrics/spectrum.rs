@@ -290,29 +290,30 @@ fn power_of_two_at_or_below(x: f64) -> f64 {
 /// (the same bits).
 #[inline(always)]
 fn lane_sum<const AVX: bool>(x: &[f64]) -> f64 {
-    let (mut total, mut compensation) = ([0.0; 8], [0.0; 8]);
+    let mut lanes = [Neumaier::default(); 8];
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
     if AVX {
         // SAFETY: `AVX` is set only in the AVX2 build of the segment.
-        (total, compensation, done) = unsafe { avx::compensated_lanes(x) };
+        let (total, compensation, n) = unsafe { avx::compensated_lanes(x) };
+        for (lane, (t, c)) in lanes.iter_mut().zip(total.into_iter().zip(compensation)) {
+            *lane = Neumaier {
+                total: t,
+                compensation: c,
+            };
+        }
+        done = n;
     }
     let chunks = x[done..].chunks_exact(8);
     let rest = chunks.remainder();
     for c in chunks {
-        for l in 0..8 {
-            let t = total[l] + c[l];
-            let virtual_v = t - total[l];
-            compensation[l] += (total[l] - (t - virtual_v)) + (c[l] - virtual_v);
-            total[l] = t;
+        for (lane, &v) in lanes.iter_mut().zip(c) {
+            lane.add(v);
         }
     }
     let mut sum = Neumaier::default();
-    for (&t, &c) in total.iter().zip(&compensation) {
-        sum = sum.merged(Neumaier {
-            total: t,
-            compensation: c,
-        });
+    for lane in lanes {
+        sum = sum.merged(lane);
     }
     for &v in rest {
         sum.add(v);
