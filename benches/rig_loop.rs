@@ -2,6 +2,8 @@
 //! 6-mode clamped-free plant (14 states), read by a 4096-count encoder and a noisy root strain
 //! gauge, with the steady-state Kalman filter, 10^6 steps at 10 kHz, no signals kept; and, in the
 //! same run for comparison, the paper's loop (`simulate`, 6 states, law 1) over 10^6 steps.
+//! Each also runs on slices (`.../slices`), the build a processor without AVX2 runs and the rig's
+//! loop runs for sizes it has no fixed-size build of: the same bits, at the cost measured here.
 //!
 //! Throughputs are in closed-loop steps per second (criterion's "elem/s"). Run with
 //! `cargo bench --bench rig_loop`.
@@ -14,7 +16,8 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use flexlink::control::estimator::AnyEstimator;
 use flexlink::pipeline::{build_controller, design, rig_plant, sim_plant, sim_settings};
 use flexlink::scenario::Scenario;
-use flexlink::sim::rig::{simulate_rig, DesignOutputs, RigSettings, Sensors};
+use flexlink::sim::engine::force_baseline_loop;
+use flexlink::sim::rig::{force_slice_loop, simulate_rig, DesignOutputs, RigSettings, Sensors};
 use flexlink::sim::simulate;
 
 const RIG: &str = "[model]\nbasis = \"clamped-free\"\n[plant.model]\nmodes = 6\n\
@@ -43,10 +46,9 @@ fn rig(c: &mut Criterion) {
         length: d.plant.arm.length,
         tip_shape: d.plant.tip_shape.as_slice(),
     };
-    g.bench_with_input(
-        BenchmarkId::new("kalman", "6modes_14states"),
-        &(),
-        |b, _| {
+    for (name, slices) in [("6modes_14states", false), ("6modes_14states/slices", true)] {
+        g.bench_with_input(BenchmarkId::new("kalman", name), &(), |b, _| {
+            let before = force_slice_loop(slices);
             b.iter(|| {
                 let mut sensors = Sensors::new(spec, &plant);
                 let mut est = AnyEstimator::new(d.estimator.as_ref().unwrap()).unwrap();
@@ -63,9 +65,10 @@ fn rig(c: &mut Criterion) {
                 .unwrap();
                 assert!(!run.run.diverged);
                 black_box(run.metrics.rms_theta_estimation_error)
-            })
-        },
-    );
+            });
+            force_slice_loop(before);
+        });
+    }
 
     // The paper's loop over as many steps, in the same run.
     let p =
@@ -73,16 +76,16 @@ fn rig(c: &mut Criterion) {
     let dp = design(&p).unwrap();
     let pp = sim_plant(&p).unwrap();
     let sp = sim_settings(&p, false);
-    g.bench_with_input(
-        BenchmarkId::new("paper_loop", "2modes_6states"),
-        &(),
-        |b, _| {
+    for (name, slices) in [("2modes_6states", false), ("2modes_6states/slices", true)] {
+        g.bench_with_input(BenchmarkId::new("paper_loop", name), &(), |b, _| {
+            let before = force_baseline_loop(slices);
             b.iter(|| {
                 let run = simulate(&pp, &mut build_controller(&p, &dp).unwrap(), &sp).unwrap();
                 black_box(run.samples)
-            })
-        },
-    );
+            });
+            force_baseline_loop(before);
+        });
+    }
     g.finish();
 }
 

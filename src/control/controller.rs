@@ -161,21 +161,8 @@ impl<L: ControlLaw> Controller<L> {
     /// between many runs.
     #[inline]
     pub fn output_at(&mut self, r: RefPoint, x: &[f64], z: f64) -> ControlOutput {
-        let (st, std) = (self.sigma_x[0], self.sigma_x[self.theta_dot]);
-        let s = sliding_variable(st, std, self.lambda, &r, dot(&self.sigma_x, x), z);
-        let u_eq = equivalent_control(st, std, self.lambda, &r, dot(&self.g, x));
-        let u_commanded = self.law.control(&LawInput { s, u_eq, x, r });
-        let u = match self.voltage_limit {
-            Some(v) => u_commanded.clamp(-v, v),
-            None => u_commanded,
-        };
-        ControlOutput {
-            u,
-            u_commanded,
-            s,
-            u_eq,
-            theta_ref: r.theta,
-        }
+        let (kernel, law) = self.split();
+        kernel.output_slices(law, r, x, z)
     }
 
     /// Returns the law's internal state (a super-twisting or LQR integrator) to its value
@@ -185,56 +172,77 @@ impl<L: ControlLaw> Controller<L> {
         self.law.reset();
     }
 
-    /// The controller's gains as fixed-size arrays, for the simulator's inner loop (`None` if
-    /// the controller is not for `N` states), with mutable access to the law. A run starts
-    /// here, so the law is [`reset`](Self::reset).
-    pub(crate) fn kernel<const N: usize>(&mut self) -> Option<(Kernel<N>, &mut L)> {
-        if self.sigma_x.len() != N || self.g.len() != N {
-            return None;
-        }
-        self.law.reset();
-        let mut sigma_x = [0.0; N];
-        let mut g = [0.0; N];
-        sigma_x.copy_from_slice(&self.sigma_x);
-        g.copy_from_slice(&self.g);
+    /// The gains as a kernel on the controller's own slices, with the law.
+    fn split(&mut self) -> (Kernel<&[f64]>, &mut L) {
         let kernel = Kernel {
-            sigma_x,
-            g,
+            sigma_x: self.sigma_x.as_slice(),
+            g: self.g.as_slice(),
             lambda: self.lambda,
             sigma_theta: self.sigma_x[0],
             sigma_theta_dot: self.sigma_x[self.theta_dot],
             voltage_limit: self.voltage_limit,
         };
-        Some((kernel, &mut self.law))
+        (kernel, &mut self.law)
+    }
+
+    /// The controller's gains for a simulator's loop on slices, with mutable access to the
+    /// law. A run starts here, so the law is [`reset`](Self::reset).
+    pub(crate) fn kernel_slices(&mut self) -> (Kernel<&[f64]>, &mut L) {
+        self.law.reset();
+        self.split()
+    }
+
+    /// The controller's gains as fixed-size arrays, for the simulator's inner loop (`None` if
+    /// the controller is not for `N` states), with mutable access to the law. A run starts
+    /// here, so the law is [`reset`](Self::reset).
+    pub(crate) fn kernel<const N: usize>(&mut self) -> Option<(Kernel<[f64; N]>, &mut L)> {
+        if self.sigma_x.len() != N || self.g.len() != N {
+            return None;
+        }
+        self.law.reset();
+        let (gains, law) = self.split();
+        let mut sigma_x = [0.0; N];
+        let mut g = [0.0; N];
+        sigma_x.copy_from_slice(gains.sigma_x);
+        g.copy_from_slice(gains.g);
+        let kernel = Kernel {
+            sigma_x,
+            g,
+            lambda: gains.lambda,
+            sigma_theta: gains.sigma_theta,
+            sigma_theta_dot: gains.sigma_theta_dot,
+            voltage_limit: gains.voltage_limit,
+        };
+        Some((kernel, law))
     }
 }
 
-/// [`Controller::output_at`] for a state of known size `N`: the same operations in the same
-/// order (so the same bits), on arrays the compiler unrolls.
+/// The arithmetic of [`Controller::output_at`], on gains `G`: the controller's own slices, or
+/// arrays of a size `N` known at compile time, which the simulator's inner loop unrolls. Both
+/// perform the same operations in the same order, so they give the same bits.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Kernel<const N: usize> {
-    sigma_x: [f64; N],
-    g: [f64; N],
+pub(crate) struct Kernel<G> {
+    sigma_x: G,
+    g: G,
     lambda: f64,
     sigma_theta: f64,
     sigma_theta_dot: f64,
     voltage_limit: Option<f64>,
 }
 
-impl<const N: usize> Kernel<N> {
-    /// See [`Controller::output_at`].
+impl<G: AsRef<[f64]>> Kernel<G> {
+    /// s and u_eq at x (the law's input but the state).
     #[inline(always)]
-    pub(crate) fn output<L: ControlLaw>(
-        &self,
-        law: &mut L,
-        r: RefPoint,
-        x: &[f64; N],
-        z: f64,
-    ) -> ControlOutput {
+    fn surface(&self, r: &RefPoint, x: &[f64], z: f64) -> (f64, f64) {
         let (st, std) = (self.sigma_theta, self.sigma_theta_dot);
-        let s = sliding_variable(st, std, self.lambda, &r, dot(&self.sigma_x, x), z);
-        let u_eq = equivalent_control(st, std, self.lambda, &r, dot(&self.g, x));
-        let u_commanded = law.control_sized(&LawInput { s, u_eq, x, r }, x);
+        let s = sliding_variable(st, std, self.lambda, r, dot(self.sigma_x.as_ref(), x), z);
+        let u_eq = equivalent_control(st, std, self.lambda, r, dot(self.g.as_ref(), x));
+        (s, u_eq)
+    }
+
+    /// The output, with the law's voltage `u_commanded` saturated.
+    #[inline(always)]
+    fn saturate(&self, r: &RefPoint, s: f64, u_eq: f64, u_commanded: f64) -> ControlOutput {
         let u = match self.voltage_limit {
             Some(v) => u_commanded.clamp(-v, v),
             None => u_commanded,
@@ -246,6 +254,37 @@ impl<const N: usize> Kernel<N> {
             u_eq,
             theta_ref: r.theta,
         }
+    }
+
+    /// See [`Controller::output_at`].
+    #[inline(always)]
+    pub(crate) fn output_slices<L: ControlLaw>(
+        &self,
+        law: &mut L,
+        r: RefPoint,
+        x: &[f64],
+        z: f64,
+    ) -> ControlOutput {
+        let (s, u_eq) = self.surface(&r, x, z);
+        let u_commanded = law.control(&LawInput { s, u_eq, x, r });
+        self.saturate(&r, s, u_eq, u_commanded)
+    }
+}
+
+impl<const N: usize> Kernel<[f64; N]> {
+    /// See [`Controller::output_at`]; the law sees the state as an array
+    /// ([`ControlLaw::control_sized`]).
+    #[inline(always)]
+    pub(crate) fn output<L: ControlLaw>(
+        &self,
+        law: &mut L,
+        r: RefPoint,
+        x: &[f64; N],
+        z: f64,
+    ) -> ControlOutput {
+        let (s, u_eq) = self.surface(&r, x, z);
+        let u_commanded = law.control_sized(&LawInput { s, u_eq, x, r }, x);
+        self.saturate(&r, s, u_eq, u_commanded)
     }
 }
 

@@ -9,7 +9,7 @@
 //! draws from it, or fails; a failed sink stops the loop within
 //! [`POLL_EVERY`](super::kernel::POLL_EVERY) steps.
 
-use super::kernel::{closed_loop, Recorder, TipShape, Zoh};
+use super::kernel::{closed_loop, Recorder};
 use super::{sample_count, SimPlant, SimSettings, StreamedRun};
 use crate::control::controller::{ControlOutput, Controller};
 use crate::control::ControlLaw;
@@ -278,16 +278,15 @@ impl<'s, 'a> Blocks<'s, 'a> {
 }
 
 /// The paper loop's recorder into [`Blocks`].
-struct BlockRecorder<'b, 's, 'a, const N: usize> {
+struct BlockRecorder<'b, 's, 'a> {
     blocks: &'b mut Blocks<'s, 'a>,
-    tip: TipShape<N>,
 }
 
-impl<const N: usize> Recorder<N> for BlockRecorder<'_, '_, '_, N> {
+impl Recorder for BlockRecorder<'_, '_, '_> {
     #[inline(always)]
-    fn record(&mut self, k: usize, x: &[f64; N], c: &ControlOutput) {
-        let d = self.tip.deflection(x);
-        self.blocks.push(k, x, [x[0], c.theta_ref, d, c.u, c.s]);
+    fn record(&mut self, k: usize, x: &[f64], c: &ControlOutput, deflection: f64) {
+        self.blocks
+            .push(k, x, [x[0], c.theta_ref, deflection, c.u, c.s]);
     }
 
     const CAN_STOP: bool = true;
@@ -298,7 +297,7 @@ impl<const N: usize> Recorder<N> for BlockRecorder<'_, '_, '_, N> {
     }
 }
 
-pub(super) fn run_blocks<const N: usize, L: ControlLaw>(
+pub(super) fn run_blocks<L: ControlLaw>(
     plant: &SimPlant,
     ctl: &mut Controller<L>,
     st: &SimSettings,
@@ -307,16 +306,15 @@ pub(super) fn run_blocks<const N: usize, L: ControlLaw>(
 ) -> Result<StreamedRun> {
     let h = st.step;
     let samples = sample_count(h, st.duration)?;
-    let zoh = Zoh::<N>::new(plant);
+    let n = plant.discrete.ad.nrows();
     let mut acc = MetricAccumulator::new(h, ms)?;
-    let mut blocks = Blocks::new(N, st.record_every, false, &mut acc, sink);
+    let mut blocks = Blocks::new(n, st.record_every, false, &mut acc, sink);
     let reference = *ctl.reference();
     let mut rec = BlockRecorder {
         blocks: &mut blocks,
-        tip: TipShape::new(&plant.tip_shape)?,
     };
     let end = closed_loop(
-        &zoh,
+        plant,
         ctl,
         st,
         samples,

@@ -1,16 +1,37 @@
-//! The loop itself: one exact ZOH step per controller period, monomorphised over the state size.
+//! The loop itself: one exact ZOH step per controller period, on arrays of the state's size or
+//! on slices.
+//!
+//! # Two builds
+//!
+//! The loop on arrays is monomorphised over the state size (2 to 24), so that the state, `Ad`,
+//! `bd` and the controller's gains are arrays the compiler unrolls and keeps in registers. On
+//! x86-64 it is compiled for AVX2 only (vectors of four doubles for the column updates of
+//! `Ad x`; law 2's explicit two-lane vectors are the same, with the AVX encoding) and chosen at
+//! run time when the processor has it; a processor without AVX2, and a size outside 2 to 24,
+//! run the loop on slices. On other targets the loop on arrays is compiled for the target's own
+//! instruction set. Both perform the same IEEE operations in the same order ([`body`] is the
+//! one step of both; Rust never contracts `a * b + c` into a fused multiply-add, and
+//! vectorising the independent rows changes no rounding), so they give the same bits; a test
+//! checks it.
+//!
+//! Why not the arrays for the baseline instruction set too: every instance of the loop on
+//! arrays (23 sizes, times each recorder and reference source) was compiled twice, which was
+//! the largest part of the crate's build time. A processor without AVX2 (before 2013, or a
+//! virtual machine that hides it) gets the right bits more slowly instead.
 
 use super::reference::RefSource;
+use super::zoh::{propagate, Zoh};
 use super::{InitialIntegral, SimPlant, SimSettings, StreamedRun};
-use crate::control::controller::{ControlOutput, Controller};
-use crate::control::ControlLaw;
+use crate::control::controller::{ControlOutput, Controller, Kernel};
+use crate::control::{ControlLaw, RefPoint};
 use crate::error::{Error, Result};
 use crate::interrupt::interrupted;
 use crate::sim::Metrics;
 
 /// What the loop does with each accepted sample.
-pub(super) trait Recorder<const N: usize> {
-    fn record(&mut self, k: usize, x: &[f64; N], c: &ControlOutput);
+pub(super) trait Recorder {
+    /// Sample `k`: the state `x_k`, the controller's output and the tip deflection.
+    fn record(&mut self, k: usize, x: &[f64], c: &ControlOutput, deflection: f64);
 
     /// Whether the recorder may ask the loop to stop early ([`stop`](Self::stop)); the loop
     /// then runs in chunks of [`POLL_EVERY`] steps, as an interruptible one does.
@@ -24,68 +45,25 @@ pub(super) trait Recorder<const N: usize> {
 }
 
 /// How a loop ended.
-pub(super) struct LoopEnd<const N: usize> {
+pub(super) struct LoopEnd {
     pub(super) samples: usize,
     pub(super) diverged_at: Option<f64>,
     pub(super) z: f64,
-    pub(super) x: [f64; N],
+    pub(super) x: Vec<f64>,
 }
 
-impl<const N: usize> LoopEnd<N> {
+impl LoopEnd {
     /// The run that ended here, stepped at `h`, summarised by its `metrics`.
-    pub(super) fn summary(&self, h: f64, metrics: Metrics) -> StreamedRun {
+    pub(super) fn summary(self, h: f64, metrics: Metrics) -> StreamedRun {
         StreamedRun {
             samples: self.samples,
             diverged: self.diverged_at.is_some(),
             diverged_at: self.diverged_at,
             t_end: self.samples as f64 * h,
             z_end: self.z,
-            x_end: self.x.to_vec(),
+            x_end: self.x,
             metrics,
         }
-    }
-}
-
-/// The plant's ZOH matrices as arrays, `Ad` by columns.
-#[derive(Clone, Copy)]
-pub(super) struct Zoh<const N: usize> {
-    /// Column j of `Ad`.
-    columns: [[f64; N]; N],
-    pub(super) bd: [f64; N],
-}
-
-impl<const N: usize> Zoh<N> {
-    pub(super) fn new(plant: &SimPlant) -> Self {
-        let mut columns = [[0.0; N]; N];
-        let mut bd = [0.0; N];
-        for (j, column) in columns.iter_mut().enumerate() {
-            for (i, a) in column.iter_mut().enumerate() {
-                *a = plant.discrete.ad[(i, j)];
-            }
-        }
-        for (i, b) in bd.iter_mut().enumerate() {
-            *b = plant.discrete.bd[i];
-        }
-        Self { columns, bd }
-    }
-
-    /// `Ad x + bd u`, each row as `((Ad_i0 x_0 + Ad_i1 x_1) + ...) + bd_i u`.
-    ///
-    /// u comes last because it is the last input ready: `Ad x` is formed while the controller
-    /// computes u, and only one multiply-add per row waits for it. Column by column, the rows
-    /// advance together (a vector operation per column).
-    #[inline(always)]
-    pub(super) fn next(&self, x: &[f64; N], u: f64) -> [f64; N] {
-        let mut next = self.columns[0].map(|a| a * x[0]);
-        for (column, xj) in self.columns.iter().zip(x).skip(1) {
-            for (out, a) in next.iter_mut().zip(column) {
-                *out += a * xj;
-            }
-        }
-        for (out, b) in next.iter_mut().zip(&self.bd) {
-            *out += b * u;
-        }
-        next
     }
 }
 
@@ -93,9 +71,10 @@ impl<const N: usize> Zoh<N> {
 ///
 /// Finiteness is tested on one probe, `0 u + sum 0 x_i`, which is NaN exactly when u or some
 /// `x_i` is not finite (`0 inf` and `0 NaN` are NaN, NaN propagates, and a sum of zeros is
-/// zero): a few arithmetic operations instead of a comparison and a branch per state.
+/// zero): a few arithmetic operations instead of a comparison and a branch per state. `x` must
+/// hold at least the hub angle.
 #[inline(always)]
-pub(super) fn diverges<const N: usize>(x: &[f64; N], c: &ControlOutput, st: &SimSettings) -> bool {
+pub(crate) fn diverges(x: &[f64], c: &ControlOutput, st: &SimSettings) -> bool {
     let mut probe = 0.0 * c.u;
     for v in x {
         probe += 0.0 * v;
@@ -105,10 +84,10 @@ pub(super) fn diverges<const N: usize>(x: &[f64; N], c: &ControlOutput, st: &Sim
         || c.u.abs() > st.max_voltage
 }
 
-pub(super) fn initial_integral<L: ControlLaw, const N: usize>(
+pub(super) fn initial_integral<L: ControlLaw>(
     ctl: &Controller<L>,
     how: InitialIntegral,
-    x: &[f64; N],
+    x: &[f64],
 ) -> f64 {
     match how {
         InitialIntegral::OnSurface => ctl.on_surface_integral(x),
@@ -127,29 +106,74 @@ pub(super) fn wrong_size(n: usize) -> Error {
 /// Steps between two looks at the interrupt flag in interruptible runs (about a millisecond).
 pub(super) const POLL_EVERY: usize = 1 << 16;
 
-/// The closed loop, compiled twice: for the baseline x86-64 instruction set and, chosen at
-/// run time when the processor has it, for AVX2 (vectors of four doubles instead of two for
-/// the column updates of `Ad x`; law 2's explicit two-lane vectors are the same in both, with
-/// the AVX encoding). Both perform the same IEEE operations in the same order (Rust never
-/// contracts `a * b + c` into a fused multiply-add, and vectorising the independent rows
-/// changes no rounding), so they give the same bits; a test checks it.
-#[inline(always)]
-pub(super) fn closed_loop<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Recorder<N>>(
-    zoh: &Zoh<N>,
+/// Runs the closed loop from rest on `plant` for `samples` steps (see the [module
+/// documentation](self) for the two builds).
+///
+/// With `interruptible`, it looks at [`interrupted`] every [`POLL_EVERY`] steps and returns
+/// [`Error::Interrupted`] when it is set.
+///
+/// Errors: a plant of fewer than 2 states, a controller not for the plant's states, a tip
+/// shape with more modes than the state holds, and the interrupt.
+pub(super) fn closed_loop<L: ControlLaw, R: RefSource + ?Sized, K: Recorder>(
+    plant: &SimPlant,
     ctl: &mut Controller<L>,
     st: &SimSettings,
     samples: usize,
     refs: &R,
     rec: &mut K,
     interruptible: bool,
-) -> Result<LoopEnd<N>> {
+) -> Result<LoopEnd> {
+    let n = plant.discrete.ad.nrows();
+    if n < 2 || plant.discrete.bd.len() != n {
+        return Err(Error::invalid(
+            "model",
+            n,
+            "the simulator needs at least the hub angle and its rate (2 states)",
+        ));
+    }
+    if ctl.n_states() != n {
+        return Err(wrong_size(ctl.n_states()));
+    }
+    check_tip_shape(plant.tip_shape.len(), n)?;
+    let x = vec![0.0; n];
+    let z = initial_integral(ctl, st.initial_integral, &x);
+    let run = Run {
+        plant,
+        st,
+        samples,
+        interruptible,
+        z,
+    };
+    macro_rules! arrays {
+        ($f:ident: $($k:literal)*) => {
+            match n {
+                $($k => return $f::<$k, L, R, K>(&run, ctl, refs, rec),)*
+                _ => {}
+            }
+        };
+    }
     #[cfg(target_arch = "x86_64")]
     if wide_vectors() {
         // SAFETY: `wide_vectors` checked at run time that the processor supports AVX2, the
-        // only requirement of `closed_loop_avx2`.
-        return unsafe { closed_loop_avx2(zoh, ctl, st, samples, refs, rec, interruptible) };
+        // only requirement of `arrays_avx2`.
+        unsafe {
+            arrays!(arrays_avx2: 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24);
+        }
     }
-    closed_loop_body(zoh, ctl, st, samples, refs, rec, interruptible)
+    #[cfg(not(target_arch = "x86_64"))]
+    arrays!(arrays_native: 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24);
+    slices(&run, x, ctl, refs, rec)
+}
+
+/// What every build of the loop is given besides the controller, the reference and the
+/// recorder.
+struct Run<'a> {
+    plant: &'a SimPlant,
+    st: &'a SimSettings,
+    samples: usize,
+    interruptible: bool,
+    /// z_0.
+    z: f64,
 }
 
 /// Whether to run the AVX2 build of the loop: the processor has AVX2 and the baseline has not
@@ -163,8 +187,10 @@ pub(crate) fn wide_vectors() -> bool {
 #[cfg(target_arch = "x86_64")]
 static BASELINE_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
-/// Runs every later loop on the baseline instruction set even where AVX2 is available (for the
-/// test that both builds agree bit for bit, and for benchmarks); returns the previous setting.
+/// Runs every later loop on slices, the build a processor without AVX2 runs, even where AVX2 is
+/// available (for the test that both builds agree bit for bit, and for benchmarks); returns the
+/// previous setting. Off x86-64 the loop on arrays is the only build of the sizes it is
+/// compiled for, and this does nothing.
 pub fn force_baseline_loop(baseline: bool) -> bool {
     #[cfg(target_arch = "x86_64")]
     {
@@ -177,49 +203,190 @@ pub fn force_baseline_loop(baseline: bool) -> bool {
     }
 }
 
-/// [`closed_loop_body`] compiled for AVX2.
+/// The loop on arrays of `N` states, compiled for AVX2.
 ///
 /// # Safety
 /// The processor must support AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn closed_loop_avx2<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Recorder<N>>(
-    zoh: &Zoh<N>,
+unsafe fn arrays_avx2<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Recorder>(
+    run: &Run,
     ctl: &mut Controller<L>,
-    st: &SimSettings,
-    samples: usize,
     refs: &R,
     rec: &mut K,
-    interruptible: bool,
-) -> Result<LoopEnd<N>> {
-    closed_loop_body(zoh, ctl, st, samples, refs, rec, interruptible)
+) -> Result<LoopEnd> {
+    arrays::<N, L, R, K>(run, ctl, refs, rec)
 }
 
-/// The closed loop itself.
-///
-/// With `interruptible`, it looks at [`interrupted`] every [`POLL_EVERY`] steps and returns
-/// [`Error::Interrupted`] when it is set; the loop runs in chunks between those looks, so the
-/// inner loop is the same.
-#[inline(always)]
-pub(super) fn closed_loop_body<
-    const N: usize,
-    L: ControlLaw,
-    R: RefSource + ?Sized,
-    K: Recorder<N>,
->(
-    zoh: &Zoh<N>,
+/// The loop on arrays of `N` states, for the target's own instruction set.
+#[cfg(not(target_arch = "x86_64"))]
+fn arrays_native<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Recorder>(
+    run: &Run,
     ctl: &mut Controller<L>,
-    st: &SimSettings,
-    samples: usize,
     refs: &R,
     rec: &mut K,
-    interruptible: bool,
-) -> Result<LoopEnd<N>> {
-    let h = st.step;
-    let mut x = [0.0; N];
-    let mut z = initial_integral(ctl, st.initial_integral, &x);
+) -> Result<LoopEnd> {
+    arrays::<N, L, R, K>(run, ctl, refs, rec)
+}
+
+#[inline(always)]
+fn arrays<const N: usize, L: ControlLaw, R: RefSource + ?Sized, K: Recorder>(
+    run: &Run,
+    ctl: &mut Controller<L>,
+    refs: &R,
+    rec: &mut K,
+) -> Result<LoopEnd> {
     let n_states = ctl.n_states();
     let (kernel, law) = ctl.kernel::<N>().ok_or_else(|| wrong_size(n_states))?;
+    let shape = Arrays {
+        zoh: Zoh::<N>::new(&run.plant.discrete),
+        kernel,
+        tip: TipShape::new(&run.plant.tip_shape)?,
+    };
+    let (samples, diverged_at, z, x) = body(shape, [0.0; N], law, run, refs, rec)?;
+    Ok(LoopEnd {
+        samples,
+        diverged_at,
+        z,
+        x: x.to_vec(),
+    })
+}
+
+/// The loop on slices, for any size.
+fn slices<L: ControlLaw, R: RefSource + ?Sized, K: Recorder>(
+    run: &Run,
+    x: Vec<f64>,
+    ctl: &mut Controller<L>,
+    refs: &R,
+    rec: &mut K,
+) -> Result<LoopEnd> {
+    let d = &run.plant.discrete;
+    let (kernel, law) = ctl.kernel_slices();
+    let shape = Slices {
+        ad: d.ad.as_slice(),
+        bd: d.bd.as_slice(),
+        kernel,
+        tip: &run.plant.tip_shape,
+        next: vec![0.0; x.len()],
+    };
+    let (samples, diverged_at, z, x) = body(shape, x, law, run, refs, rec)?;
+    Ok(LoopEnd {
+        samples,
+        diverged_at,
+        z,
+        x,
+    })
+}
+
+/// The arithmetic of a step that depends on how the state is held.
+trait Shape {
+    /// The state x_k.
+    type State: AsRef<[f64]>;
+    /// The controller's output at x_k.
+    fn output<L: ControlLaw>(
+        &self,
+        law: &mut L,
+        r: RefPoint,
+        x: &Self::State,
+        z: f64,
+    ) -> ControlOutput;
+    /// The tip deflection `sum phi_i(L) q_i`, summed left to right from `+0`.
+    fn deflection(&self, x: &Self::State) -> f64;
+    /// `x <- Ad x + bd u` ([`zoh`](super::zoh)).
+    fn advance(&mut self, x: &mut Self::State, u: f64);
+}
+
+/// A state of `N` entries, and the plant's and controller's arrays of that size.
+struct Arrays<const N: usize> {
+    zoh: Zoh<N>,
+    kernel: Kernel<[f64; N]>,
+    tip: TipShape<N>,
+}
+
+impl<const N: usize> Shape for Arrays<N> {
+    type State = [f64; N];
+
+    #[inline(always)]
+    fn output<L: ControlLaw>(
+        &self,
+        law: &mut L,
+        r: RefPoint,
+        x: &[f64; N],
+        z: f64,
+    ) -> ControlOutput {
+        self.kernel.output(law, r, x, z)
+    }
+
+    #[inline(always)]
+    fn deflection(&self, x: &[f64; N]) -> f64 {
+        self.tip.deflection(x)
+    }
+
+    #[inline(always)]
+    fn advance(&mut self, x: &mut [f64; N], u: f64) {
+        *x = self.zoh.next(x, u);
+    }
+}
+
+/// A state in a vector, the plant's and controller's slices, and the next state's buffer.
+struct Slices<'a> {
+    /// `Ad` by columns.
+    ad: &'a [f64],
+    bd: &'a [f64],
+    kernel: Kernel<&'a [f64]>,
+    /// `phi_i(L)`, one per mode.
+    tip: &'a [f64],
+    next: Vec<f64>,
+}
+
+impl Shape for Slices<'_> {
+    type State = Vec<f64>;
+
+    #[inline(always)]
+    fn output<L: ControlLaw>(
+        &self,
+        law: &mut L,
+        r: RefPoint,
+        x: &Vec<f64>,
+        z: f64,
+    ) -> ControlOutput {
+        self.kernel.output_slices(law, r, x, z)
+    }
+
+    /// The sum over the modes alone, which has the bits of [`TipShape::deflection`].
+    #[inline(always)]
+    fn deflection(&self, x: &Vec<f64>) -> f64 {
+        let mut d = 0.0;
+        for (w, q) in self.tip.iter().zip(x.iter().skip(1)) {
+            d += w * q;
+        }
+        d
+    }
+
+    #[inline(always)]
+    fn advance(&mut self, x: &mut Vec<f64>, u: f64) {
+        propagate(self.ad, self.bd, x, u, &mut self.next);
+        std::mem::swap(x, &mut self.next);
+    }
+}
+
+/// The closed loop itself, for either shape of the state: the one step of both builds.
+///
+/// The loop runs in chunks of [`POLL_EVERY`] steps between looks at the interrupt flag (or at
+/// the recorder's [`stop`](Recorder::stop)), so the inner loop is the same either way.
+/// Returns the samples done, the divergence time, z and x at the end.
+#[inline(always)]
+fn body<S: Shape, L: ControlLaw, R: RefSource + ?Sized, K: Recorder>(
+    mut shape: S,
+    mut x: S::State,
+    law: &mut L,
+    run: &Run,
+    refs: &R,
+    rec: &mut K,
+) -> Result<(usize, Option<f64>, f64, S::State)> {
+    let (st, samples, interruptible) = (run.st, run.samples, run.interruptible);
+    let h = st.step;
+    let mut z = run.z;
     let mut k = 0;
     let mut diverged_at = None;
     'run: while k < samples {
@@ -230,14 +397,14 @@ pub(super) fn closed_loop_body<
         };
         while k < chunk_end {
             let t = k as f64 * h;
-            let c = kernel.output(law, refs.at(k, t), &x, z);
-            if diverges(&x, &c, st) {
+            let c = shape.output(law, refs.at(k, t), &x, z);
+            if diverges(x.as_ref(), &c, st) {
                 diverged_at = Some(t);
                 break 'run;
             }
-            rec.record(k, &x, &c);
-            z += h * (c.theta_ref - x[0]);
-            x = zoh.next(&x, c.u);
+            rec.record(k, x.as_ref(), &c, shape.deflection(&x));
+            z += h * (c.theta_ref - x.as_ref()[0]);
+            shape.advance(&mut x, c.u);
             k += 1;
         }
         if K::CAN_STOP && rec.stop() {
@@ -254,12 +421,24 @@ pub(super) fn closed_loop_body<
             });
         }
     }
-    Ok(LoopEnd {
-        samples: k,
-        diverged_at,
-        z,
-        x,
-    })
+    Ok((k, diverged_at, z, x))
+}
+
+/// Refuses a tip shape of `modes` modes for a state of `n` entries that cannot hold them with
+/// their rates (`2 modes + 1 > n`).
+fn check_tip_shape(modes: usize, n: usize) -> Result<()> {
+    if 2 * modes + 1 > n {
+        return Err(Error::DimensionMismatch {
+            field: "tip_shape".to_string(),
+            expected: n.saturating_sub(1) / 2,
+            found: modes,
+            why: format!(
+                "a state of {n} entries holds the hub angle and at most {} modes with their rates",
+                n.saturating_sub(1) / 2
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// The tip deflection's weights `phi_i(L)` as an array of the state's size, so that the
@@ -278,17 +457,7 @@ impl<const N: usize> TipShape<N> {
     /// states (`2 m + 1 > N`).
     pub(super) fn new(tip_shape: &[f64]) -> Result<Self> {
         let modes = tip_shape.len();
-        if 2 * modes + 1 > N {
-            return Err(Error::DimensionMismatch {
-                field: "tip_shape".to_string(),
-                expected: (N - 1) / 2,
-                found: modes,
-                why: format!(
-                    "a state of {N} entries holds the hub angle and at most {} modes with their rates",
-                    (N - 1) / 2
-                ),
-            });
-        }
+        check_tip_shape(modes, N)?;
         let mut weights = [0.0; N];
         weights[1..=modes].copy_from_slice(tip_shape);
         Ok(Self { weights })
@@ -303,17 +472,12 @@ impl<const N: usize> TipShape<N> {
     #[inline(always)]
     pub(super) fn deflection(&self, x: &[f64; N]) -> f64 {
         let mut d = 0.0;
-        for (w, x) in self.weights.iter().zip(x).take(1 + (N - 1) / 2).skip(1) {
-            d += w * x;
+        // Indices, not iterator adaptors: the loop must not depend on the inliner seeing
+        // through them (in a build of several codegen units it once did not).
+        #[allow(clippy::needless_range_loop)]
+        for i in 1..=(N - 1) / 2 {
+            d += self.weights[i] * x[i];
         }
         d
-    }
-}
-
-impl<const N: usize> std::fmt::Debug for Zoh<N> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Zoh")
-            .field("bd", &self.bd)
-            .finish_non_exhaustive()
     }
 }

@@ -15,21 +15,22 @@
 //!
 //! # Implementation
 //!
-//! `kernel` is the loop; `recorded` keeps a run's signals, `streamed` summarises a run by its
+//! `kernel` is the loop, `zoh` its plant step (shared with the rig's loop); `recorded` keeps a run's signals, `streamed` summarises a run by its
 //! metrics as it proceeds, `block` hands its signals on in blocks of fixed size as it proceeds, `stepper` drives the loop from outside, and `reference` gives it
 //! `theta_r(t_k)`.
 //!
 //! One loop serves every entry point ([`simulate`], [`simulate_with_reference`],
-//! [`simulate_with_metrics`], [`simulate_blocks`], [`Stepper`]):
-//! it is monomorphised over the state size (2 to 24) so that the state, `Ad` and `bd` are
-//! arrays the compiler unrolls, the controller's gains are copied into arrays of the same size
-//! (a kernel of [`Controller`]), and nothing is allocated per step. Each row of the update is
+//! [`simulate_with_metrics`], [`simulate_blocks`], [`Stepper`]): on x86-64 with AVX2 (and on
+//! other targets) it is monomorphised over the state size (2 to 24) so that the state, `Ad` and
+//! `bd` are arrays the compiler unrolls, the controller's gains are copied into arrays of the
+//! same size (a kernel of [`Controller`]), and nothing is allocated per step; a processor
+//! without AVX2 runs the same step on slices (`kernel` says why). Each row of the update is
 //! `((Ad_i0 x_0 + Ad_i1 x_1) + ...) + bd_i u_k`: the input comes last, so that `Ad x` is formed
 //! while the controller is still computing `u_k` (a shorter chain of dependent operations from
 //! `x_k` to `x_(k+1)`, which each step waits for). A reference table is read ahead of the loop
 //! (a prefetch), so that a table longer than the caches is not waited for. All entry points
-//! perform the same operations in the same order, so a run gives the same bits whichever is
-//! used.
+//! and both builds perform the same operations in the same order, so a run gives the same bits
+//! whichever is used.
 //!
 //! With [`SimSettings::interruptible`], every entry point looks at the Ctrl-C flag
 //! ([`interrupted`](crate::interrupt::interrupted)) every 65,536 steps and returns [`Error::Interrupted`] when it is set.
@@ -61,6 +62,7 @@ mod stepper;
 mod streamed;
 #[cfg(test)]
 mod tests;
+mod zoh;
 
 use block::run_blocks;
 use pipelined::run_pipelined;
@@ -69,11 +71,13 @@ use streamed::run_streamed;
 
 pub(crate) use block::Blocks;
 pub use block::{Block, Sink, BLOCK_SAMPLES};
+pub(crate) use kernel::diverges;
 pub use kernel::force_baseline_loop;
 #[cfg(target_arch = "x86_64")]
 pub(crate) use kernel::wide_vectors;
 pub use reference::ReferenceTable;
 pub use stepper::Stepper;
+pub(crate) use zoh::{propagate, Zoh};
 
 /// How the integral state z starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -209,29 +213,14 @@ fn check_step(plant: &SimPlant, settings: &SimSettings) -> Result<()> {
     Ok(())
 }
 
-/// Dispatches on the state size to a monomorphised function `$f::<N, ..>($args)`.
-macro_rules! by_size {
-    (@call $f:ident, $k:literal, ($($arg:expr),*)) => { $f::<$k, _>($($arg),*) };
-    (@sizes $n:expr, $f:ident, $args:tt, $($k:literal)*) => {
-        match $n {
-            $($k => by_size!(@call $f, $k, $args),)*
-            n => Err(Error::invalid("model", n, "the simulator supports 2 to 24 states")),
-        }
-    };
-    ($n:expr, $f:ident, $($arg:expr),*) => {
-        by_size!(@sizes $n, $f, ($($arg),*), 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24)
-    };
-}
-
 /// Runs the closed loop from the arm at rest (x_0 = 0).
 pub fn simulate<L: ControlLaw>(
     plant: &SimPlant,
     controller: &mut Controller<L>,
     settings: &SimSettings,
 ) -> Result<Run> {
-    let n = plant.discrete.ad.nrows();
     check_step(plant, settings)?;
-    by_size!(n, run_recorded, plant, controller, settings, None)
+    run_recorded(plant, controller, settings, None)
 }
 
 /// As [`simulate`], with the reference read from `table` instead of evaluated at each step
@@ -246,10 +235,9 @@ pub fn simulate_with_reference<L: ControlLaw>(
     settings: &SimSettings,
     table: &ReferenceTable,
 ) -> Result<Run> {
-    let n = plant.discrete.ad.nrows();
     check_step(plant, settings)?;
     check_table(table, controller.reference(), settings)?;
-    by_size!(n, run_recorded, plant, controller, settings, Some(table))
+    run_recorded(plant, controller, settings, Some(table))
 }
 
 fn check_table(
@@ -315,21 +303,18 @@ pub fn simulate_with_metrics<L: ControlLaw>(
     reference: Option<&ReferenceTable>,
     scratch: &mut MetricScratch,
 ) -> Result<StreamedRun> {
-    let n = plant.discrete.ad.nrows();
     check_step(plant, settings)?;
     metric_settings.validate()?;
     if let Some(table) = reference {
         check_table(table, controller.reference(), settings)?;
     }
-    by_size!(
-        n,
-        run_streamed,
+    run_streamed(
         plant,
         controller,
         settings,
         metric_settings,
         reference,
-        scratch
+        scratch,
     )
 }
 
@@ -351,18 +336,9 @@ pub fn simulate_blocks<L: ControlLaw>(
     metric_settings: &MetricSettings,
     sink: &mut Sink<'_>,
 ) -> Result<StreamedRun> {
-    let n = plant.discrete.ad.nrows();
     check_step(plant, settings)?;
     metric_settings.validate()?;
-    by_size!(
-        n,
-        run_blocks,
-        plant,
-        controller,
-        settings,
-        metric_settings,
-        sink
-    )
+    run_blocks(plant, controller, settings, metric_settings, sink)
 }
 
 /// As [`simulate_with_metrics`] without a reference table, on two threads: the loop on this
@@ -380,16 +356,7 @@ pub fn simulate_with_metrics_pipelined<L: ControlLaw>(
     metric_settings: &MetricSettings,
     scratch: &mut MetricScratch,
 ) -> Result<StreamedRun> {
-    let n = plant.discrete.ad.nrows();
     check_step(plant, settings)?;
     metric_settings.validate()?;
-    by_size!(
-        n,
-        run_pipelined,
-        plant,
-        controller,
-        settings,
-        metric_settings,
-        scratch
-    )
+    run_pipelined(plant, controller, settings, metric_settings, scratch)
 }

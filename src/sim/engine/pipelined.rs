@@ -15,7 +15,7 @@
 use std::cell::{Cell, RefCell};
 use std::sync::mpsc::{channel, Receiver, Sender};
 
-use super::kernel::{closed_loop, Recorder, TipShape, Zoh};
+use super::kernel::{closed_loop, Recorder};
 use super::reference::RefSource;
 use super::streamed::{accumulator, run_streamed};
 use super::{sample_count, MetricScratch, SimPlant, SimSettings, StreamedRun};
@@ -115,14 +115,13 @@ fn fill(points: &mut [RefPoint], spec: &ReferenceSpec, h: f64, start: usize) {
 }
 
 /// Records each sample into the current chunk and hands full chunks to the second thread.
-struct HandOver<'a, const N: usize> {
-    tip: TipShape<N>,
+struct HandOver<'a> {
     chunk: Box<Samples>,
     jobs: &'a Sender<Job>,
     empty: &'a Receiver<Box<Samples>>,
 }
 
-impl<const N: usize> HandOver<'_, N> {
+impl HandOver<'_> {
     #[cold]
     #[inline(never)]
     fn hand_over(&mut self) {
@@ -133,15 +132,15 @@ impl<const N: usize> HandOver<'_, N> {
     }
 }
 
-impl<const N: usize> Recorder<N> for HandOver<'_, N> {
+impl Recorder for HandOver<'_> {
     #[inline(always)]
-    fn record(&mut self, _k: usize, x: &[f64; N], c: &ControlOutput) {
+    fn record(&mut self, _k: usize, x: &[f64], c: &ControlOutput, deflection: f64) {
         let b = &mut *self.chunk;
         let i = b.len;
         if i < CHUNK {
             b.theta[i] = x[0];
             b.theta_ref[i] = c.theta_ref;
-            b.deflection[i] = self.tip.deflection(x);
+            b.deflection[i] = deflection;
             b.u[i] = c.u;
             b.s[i] = c.s;
             b.len = i + 1;
@@ -194,7 +193,7 @@ fn worker(
     }
 }
 
-pub(super) fn run_pipelined<const N: usize, L: ControlLaw>(
+pub(super) fn run_pipelined<L: ControlLaw>(
     plant: &SimPlant,
     ctl: &mut Controller<L>,
     st: &SimSettings,
@@ -202,13 +201,11 @@ pub(super) fn run_pipelined<const N: usize, L: ControlLaw>(
     scratch: &mut MetricScratch,
 ) -> Result<StreamedRun> {
     if std::thread::available_parallelism().map_or(true, |n| n.get() < 2) {
-        return run_streamed::<N, L>(plant, ctl, st, ms, None, scratch);
+        return run_streamed(plant, ctl, st, ms, None, scratch);
     }
     let h = st.step;
     let samples = sample_count(h, st.duration)?;
     let spec = *ctl.reference();
-    let zoh = Zoh::<N>::new(plant);
-    let tip = TipShape::new(&plant.tip_shape)?;
     let acc = accumulator(scratch, h, ms)?;
     let (job_tx, job_rx) = channel();
     let (ready_tx, ready_rx) = channel();
@@ -235,12 +232,11 @@ pub(super) fn run_pipelined<const N: usize, L: ControlLaw>(
             ready: &ready_rx,
         };
         let mut rec = HandOver {
-            tip,
             chunk: empty_samples(),
             jobs: &job_tx,
             empty: &empty_rx,
         };
-        let end = closed_loop(&zoh, ctl, st, samples, &refs, &mut rec, st.interruptible);
+        let end = closed_loop(plant, ctl, st, samples, &refs, &mut rec, st.interruptible);
         let HandOver { chunk, .. } = rec;
         if chunk.len > 0 {
             let _ = job_tx.send(Job::Samples(chunk));
@@ -252,7 +248,7 @@ pub(super) fn run_pipelined<const N: usize, L: ControlLaw>(
     });
     // No second thread: the run on this one.
     let Some(end) = outcome else {
-        return run_streamed::<N, L>(plant, ctl, st, ms, None, scratch);
+        return run_streamed(plant, ctl, st, ms, None, scratch);
     };
     let end = end?;
     let metrics = scratch

@@ -1,25 +1,28 @@
 //! Runs that keep their signals ([`Run`](super::Run)).
 
-use super::kernel::{closed_loop, Recorder, TipShape, Zoh};
+use super::kernel::{closed_loop, Recorder};
 use super::{sample_count, ReferenceTable, Run, SimPlant, SimSettings};
 use crate::control::controller::{ControlOutput, Controller};
 use crate::control::ControlLaw;
 use crate::error::{Error, Result};
 
-/// Records the signals of [`Run`].
-pub(super) struct FullRecorder<'a, const N: usize> {
+/// Records the signals of [`Run`] (nothing when not `keep`).
+pub(super) struct FullRecorder<'a> {
     out: &'a mut Run,
-    tip: TipShape<N>,
     every: usize,
+    keep: bool,
 }
 
-impl<const N: usize> Recorder<N> for FullRecorder<'_, N> {
+impl Recorder for FullRecorder<'_> {
     #[inline(always)]
-    fn record(&mut self, k: usize, x: &[f64; N], c: &ControlOutput) {
+    fn record(&mut self, k: usize, x: &[f64], c: &ControlOutput, deflection: f64) {
+        if !self.keep {
+            return;
+        }
         let out = &mut *self.out;
         out.theta.push(x[0]);
         out.theta_ref.push(c.theta_ref);
-        out.deflection.push(self.tip.deflection(x));
+        out.deflection.push(deflection);
         out.u.push(c.u);
         out.s.push(c.s);
         if k.is_multiple_of(self.every) {
@@ -50,15 +53,7 @@ pub(super) fn signal_memory_error(bytes: usize, samples: usize, step: f64) -> Er
     }
 }
 
-/// Records nothing.
-pub(super) struct NoRecorder;
-
-impl<const N: usize> Recorder<N> for NoRecorder {
-    #[inline(always)]
-    fn record(&mut self, _k: usize, _x: &[f64; N], _c: &ControlOutput) {}
-}
-
-pub(super) fn run_recorded<const N: usize, L: ControlLaw>(
+pub(super) fn run_recorded<L: ControlLaw>(
     plant: &SimPlant,
     ctl: &mut Controller<L>,
     st: &SimSettings,
@@ -66,18 +61,18 @@ pub(super) fn run_recorded<const N: usize, L: ControlLaw>(
 ) -> Result<Run> {
     let h = st.step;
     let samples = sample_count(h, st.duration)?;
-    let zoh = Zoh::<N>::new(plant);
+    let n = plant.discrete.ad.nrows();
     let every = st.record_every.max(1);
     let mut out = Run {
         step: h,
         ..Default::default()
     };
     let reference = *ctl.reference();
-    let end = if st.keep_signals {
+    if st.keep_signals {
         let records = samples / every + 1;
         // In u128: a product that overflows usize (a 32-bit target) is a refusal, not a wrap.
         let bytes = usize::try_from(
-            (5 * samples as u128 + records as u128 * N as u128) * size_of::<f64>() as u128
+            (5 * samples as u128 + records as u128 * n as u128) * size_of::<f64>() as u128
                 + records as u128 * size_of::<usize>() as u128,
         )
         .unwrap_or(usize::MAX);
@@ -92,64 +87,42 @@ pub(super) fn run_recorded<const N: usize, L: ControlLaw>(
         ] {
             v.try_reserve_exact(samples).map_err(|_| fail())?;
         }
-        out.states
-            .try_reserve_exact(records * N)
-            .map_err(|_| fail())?;
+        let states = records.checked_mul(n).ok_or_else(fail)?;
+        out.states.try_reserve_exact(states).map_err(|_| fail())?;
         out.state_index
             .try_reserve_exact(records)
             .map_err(|_| fail())?;
-        let mut rec = FullRecorder {
-            out: &mut out,
-            tip: TipShape::new(&plant.tip_shape)?,
-            every,
-        };
-        match table {
-            Some(t) => closed_loop(
-                &zoh,
-                ctl,
-                st,
-                samples,
-                t.points(),
-                &mut rec,
-                st.interruptible,
-            )?,
-            None => closed_loop(
-                &zoh,
-                ctl,
-                st,
-                samples,
-                &reference,
-                &mut rec,
-                st.interruptible,
-            )?,
-        }
-    } else {
-        match table {
-            Some(t) => closed_loop(
-                &zoh,
-                ctl,
-                st,
-                samples,
-                t.points(),
-                &mut NoRecorder,
-                st.interruptible,
-            )?,
-            None => closed_loop(
-                &zoh,
-                ctl,
-                st,
-                samples,
-                &reference,
-                &mut NoRecorder,
-                st.interruptible,
-            )?,
-        }
+    }
+    let mut rec = FullRecorder {
+        out: &mut out,
+        every,
+        keep: st.keep_signals,
+    };
+    let end = match table {
+        Some(t) => closed_loop(
+            plant,
+            ctl,
+            st,
+            samples,
+            t.points(),
+            &mut rec,
+            st.interruptible,
+        )?,
+        None => closed_loop(
+            plant,
+            ctl,
+            st,
+            samples,
+            &reference,
+            &mut rec,
+            st.interruptible,
+        )?,
     };
     out.diverged = end.diverged_at.is_some();
     out.diverged_at = end.diverged_at;
     out.samples = end.samples;
     out.t_end = end.samples as f64 * h;
     out.z_end = end.z;
-    out.x_end = end.x.to_vec();
+    out.x_end = end.x;
     Ok(out)
 }

@@ -1,6 +1,7 @@
 //! The loop driven from outside, one period at a time.
 
-use super::kernel::{initial_integral, wrong_size, Zoh};
+use super::kernel::{initial_integral, wrong_size};
+use super::zoh::Zoh;
 use super::{InitialIntegral, SimPlant};
 use crate::control::controller::{ControlOutput, Controller, Kernel};
 use crate::control::{ControlLaw, RefPoint, ReferenceSpec};
@@ -14,7 +15,7 @@ use crate::error::{Error, Result};
 #[derive(Debug)]
 pub struct Stepper<'c, const N: usize, L> {
     zoh: Zoh<N>,
-    kernel: Kernel<N>,
+    kernel: Kernel<[f64; N]>,
     law: &'c mut L,
     reference: ReferenceSpec,
     step: f64,
@@ -48,7 +49,7 @@ impl<'c, const N: usize, L: ControlLaw> Stepper<'c, N, L> {
             .kernel::<N>()
             .ok_or_else(|| wrong_size(n_states))?;
         Ok(Self {
-            zoh: Zoh::new(plant),
+            zoh: Zoh::new(&plant.discrete),
             kernel,
             law,
             reference,

@@ -1,7 +1,7 @@
 //! Runs summarised by their metrics as they proceed
 //! ([`simulate_with_metrics`](super::simulate_with_metrics)).
 
-use super::kernel::{closed_loop, Recorder, TipShape, Zoh};
+use super::kernel::{closed_loop, Recorder};
 use super::{sample_count, MetricScratch, ReferenceTable, SimPlant, SimSettings, StreamedRun};
 use crate::control::controller::{ControlOutput, Controller};
 use crate::control::ControlLaw;
@@ -9,16 +9,14 @@ use crate::error::Result;
 use crate::sim::metrics::{MetricAccumulator, MetricSettings};
 
 /// Feeds each sample to the metrics (nothing kept, nothing allocated).
-pub(super) struct MetricRecorder<'a, const N: usize> {
-    pub(super) tip: TipShape<N>,
+pub(super) struct MetricRecorder<'a> {
     pub(super) acc: &'a mut MetricAccumulator,
 }
 
-impl<const N: usize> Recorder<N> for MetricRecorder<'_, N> {
+impl Recorder for MetricRecorder<'_> {
     #[inline(always)]
-    fn record(&mut self, _k: usize, x: &[f64; N], c: &ControlOutput) {
-        self.acc
-            .push(x[0], c.theta_ref, self.tip.deflection(x), c.u, c.s);
+    fn record(&mut self, _k: usize, x: &[f64], c: &ControlOutput, deflection: f64) {
+        self.acc.push(x[0], c.theta_ref, deflection, c.u, c.s);
     }
 }
 
@@ -38,7 +36,7 @@ pub(super) fn accumulator<'a>(
     Ok(scratch.acc.insert(acc))
 }
 
-pub(super) fn run_streamed<const N: usize, L: ControlLaw>(
+pub(super) fn run_streamed<L: ControlLaw>(
     plant: &SimPlant,
     ctl: &mut Controller<L>,
     st: &SimSettings,
@@ -48,15 +46,11 @@ pub(super) fn run_streamed<const N: usize, L: ControlLaw>(
 ) -> Result<StreamedRun> {
     let h = st.step;
     let samples = sample_count(h, st.duration)?;
-    let zoh = Zoh::<N>::new(plant);
     let acc = accumulator(scratch, h, ms)?;
-    let mut rec = MetricRecorder {
-        tip: TipShape::new(&plant.tip_shape)?,
-        acc,
-    };
+    let mut rec = MetricRecorder { acc };
     let end = match table {
         Some(t) => closed_loop(
-            &zoh,
+            plant,
             ctl,
             st,
             samples,
@@ -67,7 +61,7 @@ pub(super) fn run_streamed<const N: usize, L: ControlLaw>(
         None => {
             let reference = *ctl.reference();
             closed_loop(
-                &zoh,
+                plant,
                 ctl,
                 st,
                 samples,

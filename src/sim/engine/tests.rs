@@ -220,9 +220,10 @@ fn the_loop_is_the_documented_recurrence_bit_for_bit() {
     assert_eq!(x, run.x_end);
 }
 
-/// The AVX2 and the baseline builds of the loop give the same bits, for both laws, a
-/// chattering run (where any rounding difference would grow), a diverging run and a
-/// saturated actuator; with the recorded and the streamed paths.
+/// The loop on arrays (the AVX2 build on x86-64) and the loop on slices (what a processor
+/// without AVX2 runs) give the same bits, for both laws, a chattering run (where any rounding
+/// difference would grow), a diverging run and a saturated actuator; with the recorded and the
+/// streamed paths.
 #[test]
 fn both_builds_of_the_loop_agree_bit_for_bit() {
     let cases = [
@@ -363,6 +364,32 @@ fn memory_beyond_any_machine_is_refused_with_what_it_needs() {
             && e.contains("`simulation.duration`"),
         "{e}"
     );
+}
+
+/// Both builds of the loop refuse a plant whose tip shape has more modes than its state holds,
+/// with the sizes, before a step is taken.
+#[test]
+fn both_builds_refuse_a_tip_shape_longer_than_the_state() {
+    let s = scenario("[simulation]\nduration = 0.01\n");
+    let d = design(&s).unwrap();
+    let mut plant = sim_plant(&s).unwrap();
+    assert_eq!(plant.discrete.ad.nrows(), 6);
+    plant.tip_shape.push(0.1);
+    for slices in [false, true] {
+        let before = force_baseline_loop(slices);
+        let mut ctl = build_controller(&s, &d).unwrap();
+        let got = simulate(&plant, &mut ctl, &sim_settings(&s, true));
+        force_baseline_loop(before);
+        match got {
+            Err(Error::DimensionMismatch {
+                field,
+                expected,
+                found,
+                ..
+            }) => assert_eq!((field.as_str(), expected, found), ("tip_shape", 2, 3)),
+            other => panic!("slices {slices}: {other:?}"),
+        }
+    }
 }
 
 #[test]

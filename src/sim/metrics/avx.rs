@@ -26,6 +26,7 @@ use super::sums::Neumaier;
 ///
 /// # Safety
 /// The processor must support AVX2.
+#[inline]
 #[target_feature(enable = "avx2")]
 pub(super) unsafe fn in_order_sums(
     [totals, compensations]: [&mut [f64; 4]; 2],

@@ -5,20 +5,24 @@
 //! it gives the same bits (a test checks it); with the sizes as type parameters the ZOH
 //! matrices, the projection `T`, the controller's gains and the observer's matrices are arrays
 //! the compiler keeps in registers and vectorises, and no loop has an unknown length or copies
-//! through memory. On x86-64 it is also compiled for AVX2 and chosen at run time where the
+//! through memory. On x86-64 it is compiled for AVX2 only and chosen at run time where the
 //! processor has it, as the paper's loop is (vectors of four doubles; Rust never contracts
 //! `a * b + c` into a fused multiply-add, so the bits are the same).
 //!
 //! Sizes: the design models of one and two modes, with or without the current (4 to 7 states),
-//! on every plant of 1 to 10 modes (4 to 23 states) with at least the design's states. Other
-//! sizes, and more than [`MAX_CHANNELS`] measurement channels, run the loop on slices.
+//! on every plant of 1 to 6 modes with or without the current (4 to 15 states) with at least the
+//! design's states. Other sizes (plants of 7 to 10 modes), more than [`MAX_CHANNELS`]
+//! measurement channels, and on x86-64 a processor without AVX2, run the loop on slices, about
+//! 1.7 times slower (`cargo bench --bench rig_loop`, `kalman/6modes_14states` against its
+//! `/slices`). Every pair of sizes compiled is a copy of the loop for each recorder: plants up
+//! to 10 modes took a third of the crate's build time.
 
 use super::run::{interrupted_error, Job, LoopEnd, MetricSums, Period, RigRecorder, POLL_EVERY};
 use crate::control::estimator::{Estimator, Measurement, ObserverKernel, MAX_CHANNELS};
 use crate::control::ControlLaw;
 use crate::error::{Error, Result};
 use crate::interrupt::interrupted;
-use crate::linalg::Discrete;
+use crate::sim::engine::{diverges, Zoh};
 
 /// Runs `job` with fixed sizes if they are among those compiled, else `None`.
 pub(super) fn try_run<L: ControlLaw, E: Estimator, K: RigRecorder>(
@@ -33,29 +37,36 @@ pub(super) fn try_run<L: ControlLaw, E: Estimator, K: RigRecorder>(
         ($nd:literal: $($np:literal)*) => {
             if nd == $nd {
                 return match np {
-                    $($np => Some(dispatch::<$np, $nd, L, E, K>(job)),)*
+                    $($np => dispatch::<$np, $nd, L, E, K>(job),)*
                     _ => None,
                 };
             }
         };
     }
-    sizes!(4: 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23);
-    sizes!(5: 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23);
-    sizes!(6: 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23);
-    sizes!(7: 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23);
+    sizes!(4: 4 5 6 7 8 9 10 11 12 13 14 15);
+    sizes!(5: 5 6 7 8 9 10 11 12 13 14 15);
+    sizes!(6: 6 7 8 9 10 11 12 13 14 15);
+    sizes!(7: 7 8 9 10 11 12 13 14 15);
     None
 }
 
+/// The loop for these sizes: on x86-64 only where the processor has AVX2 (else `None`, and the
+/// loop on slices runs, as the paper's loop does), elsewhere for the target's own instruction
+/// set.
 fn dispatch<const NP: usize, const ND: usize, L: ControlLaw, E: Estimator, K: RigRecorder>(
     job: &mut Job<L, E, K>,
-) -> Result<LoopEnd> {
+) -> Option<Result<LoopEnd>> {
     #[cfg(target_arch = "x86_64")]
-    if crate::sim::engine::wide_vectors() {
-        // SAFETY: `wide_vectors` checked at run time that the processor supports AVX2, the
-        // only requirement of `body_avx2`.
-        return unsafe { body_avx2::<NP, ND, L, E, K>(job) };
+    {
+        if crate::sim::engine::wide_vectors() {
+            // SAFETY: `wide_vectors` checked at run time that the processor supports AVX2,
+            // the only requirement of `body_avx2`.
+            return Some(unsafe { body_avx2::<NP, ND, L, E, K>(job) });
+        }
+        None
     }
-    body::<NP, ND, L, E, K>(job)
+    #[cfg(not(target_arch = "x86_64"))]
+    Some(body::<NP, ND, L, E, K>(job))
 }
 
 /// [`body`] compiled for AVX2.
@@ -74,43 +85,6 @@ unsafe fn body_avx2<
     job: &mut Job<L, E, K>,
 ) -> Result<LoopEnd> {
     body::<NP, ND, L, E, K>(job)
-}
-
-/// The plant's ZOH matrices as arrays, `Ad` by columns.
-struct Zoh<const N: usize> {
-    columns: [[f64; N]; N],
-    bd: [f64; N],
-}
-
-impl<const N: usize> Zoh<N> {
-    fn new(d: &Discrete) -> Self {
-        let mut columns = [[0.0; N]; N];
-        for (j, column) in columns.iter_mut().enumerate() {
-            for (i, a) in column.iter_mut().enumerate() {
-                *a = d.ad[(i, j)];
-            }
-        }
-        let mut bd = [0.0; N];
-        for (i, b) in bd.iter_mut().enumerate() {
-            *b = d.bd[i];
-        }
-        Self { columns, bd }
-    }
-
-    /// `Ad x + bd u`, each row `((Ad_i0 x_0 + Ad_i1 x_1) + ...) + bd_i u`, as on slices.
-    #[inline(always)]
-    fn next(&self, x: &[f64; N], u: f64) -> [f64; N] {
-        let mut next = self.columns[0].map(|a| a * x[0]);
-        for (column, xj) in self.columns.iter().zip(x).skip(1) {
-            for (out, a) in next.iter_mut().zip(column) {
-                *out += a * xj;
-            }
-        }
-        for (out, b) in next.iter_mut().zip(&self.bd) {
-            *out += b * u;
-        }
-        next
-    }
 }
 
 /// `T x`, each row summed left to right from 0, as on slices (formed column by column, which
@@ -210,15 +184,7 @@ fn body<const NP: usize, const ND: usize, L: ControlLaw, E: Estimator, K: RigRec
         }
         let r = reference.eval(tk);
         let c = kernel.output(law, r, &xh, z);
-        // NaN exactly when u or some x_i is not finite (see the paper loop's `diverges`).
-        let mut probe = 0.0 * c.u;
-        for v in &x {
-            probe += 0.0 * v;
-        }
-        if probe.is_nan()
-            || (x[0] - c.theta_ref).abs() > st.max_tracking_error
-            || c.u.abs() > st.max_voltage
-        {
+        if diverges(&x, &c, st) {
             diverged_at = Some(tk);
             break;
         }

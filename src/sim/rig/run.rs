@@ -47,7 +47,7 @@ use crate::control::estimator::{Estimator, Measurement};
 use crate::control::{ControlLaw, Controller, ReferenceSpec};
 use crate::error::{Error, Result};
 use crate::interrupt::interrupted;
-use crate::sim::engine::{sample_count, Blocks, Sink, StreamedRun};
+use crate::sim::engine::{diverges, propagate, sample_count, Blocks, Sink, StreamedRun};
 use crate::sim::metrics::{MetricAccumulator, MetricSettings};
 use crate::sim::{InitialIntegral, Run, SimSettings};
 
@@ -117,75 +117,6 @@ pub struct DesignOutputs<'a> {
 
 /// Steps between two looks at the interrupt flag (controller samples).
 pub(super) const POLL_EVERY: usize = 1 << 16;
-
-/// `Ad x + bd u` row by row as `((Ad_i0 x_0 + Ad_i1 x_1) + ...) + bd_i u`, the order of the
-/// fast loop, with `Ad` by columns.
-///
-/// Dispatched on the plant's size to [`propagate_fixed`], whose arrays of known length the
-/// compiler keeps in registers and vectorises (the slice loop reloaded and stored every row
-/// at every column: 40 % of a step of the 14-state benchmark); both give the same bits.
-#[inline(always)]
-fn propagate(ad: &[f64], bd: &[f64], x: &[f64], u: f64, out: &mut [f64]) {
-    macro_rules! fixed {
-        ($($k:literal)*) => {
-            match x.len() {
-                $($k if propagate_fixed::<$k>(ad, bd, x, u, out) => return,)*
-                _ => {}
-            }
-        };
-    }
-    fixed!(2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24);
-    let n = x.len();
-    for (o, a) in out.iter_mut().zip(&ad[..n]) {
-        *o = a * x[0];
-    }
-    for (j, xj) in x.iter().enumerate().skip(1) {
-        for (o, a) in out.iter_mut().zip(&ad[j * n..(j + 1) * n]) {
-            *o += a * xj;
-        }
-    }
-    for (o, b) in out.iter_mut().zip(bd) {
-        *o += b * u;
-    }
-}
-
-/// [`propagate`] for `N` states; false (and nothing written) if a slice is not of that size.
-#[inline(always)]
-fn propagate_fixed<const N: usize>(
-    ad: &[f64],
-    bd: &[f64],
-    x: &[f64],
-    u: f64,
-    out: &mut [f64],
-) -> bool {
-    let (Ok(x), Ok(bd), Ok(out)) = (
-        <&[f64; N]>::try_from(x),
-        <&[f64; N]>::try_from(bd),
-        <&mut [f64; N]>::try_from(out),
-    ) else {
-        return false;
-    };
-    if ad.len() != N * N {
-        return false;
-    }
-    let mut columns = ad
-        .chunks_exact(N)
-        .filter_map(|c| <&[f64; N]>::try_from(c).ok());
-    let Some(first) = columns.next() else {
-        return false;
-    };
-    let mut next = first.map(|a| a * x[0]);
-    for (column, xj) in columns.zip(&x[1..]) {
-        for (o, a) in next.iter_mut().zip(column) {
-            *o += a * xj;
-        }
-    }
-    for (o, b) in next.iter_mut().zip(bd) {
-        *o += b * u;
-    }
-    *out = next;
-    true
-}
 
 /// Runs the rig's loop from rest (see the [module documentation](self)).
 ///
@@ -691,11 +622,7 @@ fn generic_loop<L: ControlLaw, E: Estimator, K: RigRecorder>(
         estimator.update(&Measurement { y: &y, state: &xd }, &mut xh);
         let r = reference.eval(tk);
         let c = controller.output_at(r, &xh, z);
-        let finite = c.u.is_finite() && x.iter().all(|v| v.is_finite());
-        if !finite
-            || (x[0] - c.theta_ref).abs() > st.max_tracking_error
-            || c.u.abs() > st.max_voltage
-        {
+        if diverges(&x, &c, st) {
             diverged_at = Some(tk);
             break;
         }
