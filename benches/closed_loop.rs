@@ -14,7 +14,8 @@
 //!   cores unless `RAYON_NUM_THREADS` says otherwise), each on its own plant (J and E drawn).
 //!
 //! Throughputs are in closed-loop steps per second (criterion's "elem/s"). Run with
-//! `cargo bench --bench closed_loop`; a subset with e.g. `cargo bench --bench closed_loop -- step`.
+//! `cargo bench -p flexlink-benches --bench closed_loop`; a subset with e.g.
+//! `cargo bench -p flexlink-benches --bench closed_loop -- step`.
 
 use std::hint::black_box;
 use std::time::Duration;

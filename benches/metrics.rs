@@ -5,8 +5,8 @@
 //! accumulator fed from memory).
 //!
 //! Throughputs are in samples per second (criterion's "elem/s"; ns per step is its inverse).
-//! Run with `cargo bench --bench metrics`. The loop with the metrics is `simulate_1e6` of
-//! `cargo bench --bench closed_loop` (`with_metrics`).
+//! Run with `cargo bench -p flexlink-benches --bench metrics`. The loop with the metrics is
+//! `simulate_1e6` of `cargo bench -p flexlink-benches --bench closed_loop` (`with_metrics`).
 
 use std::hint::black_box;
 use std::time::Duration;

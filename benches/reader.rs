@@ -6,7 +6,7 @@
 //! - `deep_nesting`: 90,000 levels of nested arrays and of nested inline tables, refused with
 //!   an error (no stack overflow); bound: 1 s each.
 //!
-//! Run with `cargo bench --bench reader`.
+//! Run with `cargo bench -p flexlink-benches --bench reader`.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};

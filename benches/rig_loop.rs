@@ -6,7 +6,7 @@
 //! loop runs for sizes it has no fixed-size build of: the same bits, at the cost measured here.
 //!
 //! Throughputs are in closed-loop steps per second (criterion's "elem/s"). Run with
-//! `cargo bench --bench rig_loop`.
+//! `cargo bench -p flexlink-benches --bench rig_loop`.
 
 use std::hint::black_box;
 use std::time::Duration;

@@ -332,27 +332,124 @@ fn top(path: &[Step]) -> &str {
     }
 }
 
+/// One key's numeric leaf in one context: the unit of work.
+struct Item<'a> {
+    context: &'a str,
+    tree: &'a toml::Table,
+    resolved: &'a Json,
+    leaf: Vec<Step>,
+    integer: bool,
+}
+
+/// What the runs of one item found.
+#[derive(Default)]
+struct Tally {
+    failures: Vec<String>,
+    runs: usize,
+    bounds_tested: usize,
+}
+
+/// Runs `design` and `simulate --summary-only` on `file` (written here), writing to `out_dir`.
+struct Runner {
+    file: std::path::PathBuf,
+    out_dir: std::path::PathBuf,
+}
+
+impl Runner {
+    fn new(dir: &Path, name: &str) -> Runner {
+        Runner {
+            file: dir.join(format!("{name}.toml")),
+            out_dir: dir.join(name),
+        }
+    }
+
+    fn summary(&self) -> std::path::PathBuf {
+        self.out_dir.join("summary.json")
+    }
+
+    fn simulate(&self) -> Output {
+        let _ = std::fs::remove_dir_all(&self.out_dir);
+        flexlink(&[
+            "simulate".as_ref(),
+            self.file.as_os_str(),
+            "-o".as_ref(),
+            self.out_dir.as_os_str(),
+            "--summary-only".as_ref(),
+        ])
+    }
+
+    fn design(&self) -> Output {
+        flexlink(&["design".as_ref(), self.file.as_os_str()])
+    }
+
+    /// The item's values, then the bounds of each range a refusal states: at its bounds the
+    /// model must compute, or be refused for another reason naming the key.
+    fn run(&self, item: &Item, tally: &mut Tally) {
+        let leaf_name = dotted(&item.leaf);
+        let summary = self.summary();
+        let mut tested: Vec<toml::Value> = Vec::new();
+        let mut values: Vec<toml::Value> = FLOATS.iter().map(|&v| toml::Value::Float(v)).collect();
+        if item.integer {
+            values.extend(INTEGERS.iter().map(|&v| toml::Value::Integer(v)));
+        }
+        let mut queue: std::collections::VecDeque<(toml::Value, bool)> =
+            values.into_iter().map(|v| (v, false)).collect();
+        while let Some((value, at_bound)) = queue.pop_front() {
+            let tree = with_value(item.tree, item.resolved, &item.leaf, value.clone());
+            std::fs::write(&self.file, toml::to_string(&tree).unwrap()).unwrap();
+            for cmd in ["design", "simulate"] {
+                let o = if cmd == "design" {
+                    self.design()
+                } else {
+                    self.simulate()
+                };
+                tally.runs += 1;
+                let s = (cmd == "simulate").then_some(summary.as_path());
+                let err = String::from_utf8_lossy(&o.stderr).to_string();
+                let stated = stated_bounds(&err);
+                let why = if at_bound && design_refusal(&err) {
+                    None
+                } else {
+                    judge(&leaf_name, &value, cmd, &o, s)
+                }
+                .or_else(|| {
+                    (at_bound && !stated.is_empty())
+                        .then(|| format!("refused at a bound of its range: {err}"))
+                });
+                if let Some(why) = why {
+                    let (v, context) = (short(&value), item.context);
+                    tally
+                        .failures
+                        .push(format!("{leaf_name} = {v} ({context}, {cmd}): {why}"));
+                    continue;
+                }
+                for b in stated.into_iter().filter(|_| !at_bound) {
+                    let b = if item.integer {
+                        toml::Value::Integer(b as i64)
+                    } else {
+                        toml::Value::Float(b)
+                    };
+                    if !queue.iter().any(|(v, _)| *v == b) && !tested.contains(&b) {
+                        queue.push_back((b, true));
+                        tally.bounds_tested += 1;
+                    }
+                }
+            }
+            tested.push(value);
+        }
+    }
+}
+
+/// The runs are independent processes, each item on its own files, so the items run on as
+/// many threads as the machine has cores (they are most of the integration tests' time).
 #[test]
 fn every_numeric_key_at_extreme_values_computes_or_is_refused_naming_it() {
     let keys = readme_keys();
     assert!(keys.len() > 60, "the table was read: {} keys", keys.len());
     let dir = tempfile::tempdir().unwrap();
-    let file = dir.path().join("extreme.toml");
-    let out_dir = dir.path().join("out");
-    let summary = out_dir.join("summary.json");
-    let simulate = |out: &Path| {
-        let _ = std::fs::remove_dir_all(out);
-        flexlink(&[
-            "simulate".as_ref(),
-            file.as_os_str(),
-            "-o".as_ref(),
-            out.as_os_str(),
-            "--summary-only".as_ref(),
-        ])
-    };
-    let design = || flexlink(&["design".as_ref(), file.as_os_str()]);
 
     // Each context, and its resolved scenario.
+    let first = Runner::new(dir.path(), "context");
     let mut contexts = Vec::new();
     for (name, text) in CONTEXTS {
         let mut tree: toml::Table = toml::from_str(text).unwrap();
@@ -362,29 +459,27 @@ fn every_numeric_key_at_extreme_values_computes_or_is_refused_naming_it() {
         sim.as_table_mut()
             .unwrap()
             .insert("duration".into(), toml::Value::Float(0.01));
-        std::fs::write(&file, toml::to_string(&tree).unwrap()).unwrap();
-        let o = simulate(&out_dir);
+        std::fs::write(&first.file, toml::to_string(&tree).unwrap()).unwrap();
+        let o = first.simulate();
         assert!(
             o.status.success(),
             "{name}: {}",
             String::from_utf8_lossy(&o.stderr)
         );
-        let json: Json = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+        let json: Json =
+            serde_json::from_str(&std::fs::read_to_string(first.summary()).unwrap()).unwrap();
         contexts.push((*name, tree, json["scenario"].clone()));
     }
 
-    let mut failures = Vec::new();
+    // The key's numeric leaves, in every context that resolves it.
+    let mut items = Vec::new();
     let mut numeric_keys = 0;
-    let mut runs = 0;
-    let mut bounds_tested = 0;
     for (section, key, ..) in &keys {
         let path: Vec<Step> = section
             .split('.')
             .chain([key.as_str()])
             .map(|k| Step::Key(k.to_string()))
             .collect();
-        let name = dotted(&path);
-        // The key's numeric leaves, in every context that resolves it.
         let mut resolved_anywhere = false;
         let mut numeric = false;
         for (context, tree, resolved) in &contexts {
@@ -401,68 +496,55 @@ fn every_numeric_key_at_extreme_values_computes_or_is_refused_naming_it() {
                 continue;
             }
             for (leaf, integer) in found {
-                let leaf_name = dotted(&leaf);
-                let mut tested: Vec<toml::Value> = Vec::new();
-                let mut values: Vec<toml::Value> =
-                    FLOATS.iter().map(|&v| toml::Value::Float(v)).collect();
-                if integer {
-                    values.extend(INTEGERS.iter().map(|&v| toml::Value::Integer(v)));
-                }
-                // The values, then the bounds of each range a refusal states: at its bounds
-                // the model must compute, or be refused for another reason naming the key.
-                let mut queue: std::collections::VecDeque<(toml::Value, bool)> =
-                    values.into_iter().map(|v| (v, false)).collect();
-                while let Some((value, at_bound)) = queue.pop_front() {
-                    let text =
-                        toml::to_string(&with_value(tree, resolved, &leaf, value.clone())).unwrap();
-                    std::fs::write(&file, &text).unwrap();
-                    for cmd in ["design", "simulate"] {
-                        let o = if cmd == "design" {
-                            design()
-                        } else {
-                            simulate(&out_dir)
-                        };
-                        runs += 1;
-                        let s = (cmd == "simulate").then_some(summary.as_path());
-                        let err = String::from_utf8_lossy(&o.stderr).to_string();
-                        let stated = stated_bounds(&err);
-                        let why = if at_bound && design_refusal(&err) {
-                            None
-                        } else {
-                            judge(&leaf_name, &value, cmd, &o, s)
-                        }
-                        .or_else(|| {
-                            (at_bound && !stated.is_empty())
-                                .then(|| format!("refused at a bound of its range: {err}"))
-                        });
-                        if let Some(why) = why {
-                            let v = short(&value);
-                            failures.push(format!("{leaf_name} = {v} ({context}, {cmd}): {why}"));
-                            continue;
-                        }
-                        for b in stated.into_iter().filter(|_| !at_bound) {
-                            let b = if integer {
-                                toml::Value::Integer(b as i64)
-                            } else {
-                                toml::Value::Float(b)
-                            };
-                            if !queue.iter().any(|(v, _)| *v == b) && !tested.contains(&b) {
-                                queue.push_back((b, true));
-                                bounds_tested += 1;
-                            }
-                        }
-                    }
-                    tested.push(value);
-                }
+                items.push(Item {
+                    context,
+                    tree,
+                    resolved,
+                    leaf,
+                    integer,
+                });
             }
         }
         assert!(
             resolved_anywhere,
-            "no context sets `{name}`: add one to CONTEXTS"
+            "no context sets `{}`: add one to CONTEXTS",
+            dotted(&path)
         );
         numeric_keys += usize::from(numeric);
     }
     assert!(numeric_keys > 50, "{numeric_keys} numeric keys");
+
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let mut tallies: Vec<(usize, Tally)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|t| {
+                let (items, next, dir) = (&items, &next, dir.path());
+                scope.spawn(move || {
+                    let runner = Runner::new(dir, &format!("worker{t}"));
+                    let mut done = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(item) = items.get(i) else {
+                            return done;
+                        };
+                        let mut tally = Tally::default();
+                        runner.run(item, &mut tally);
+                        done.push((i, tally));
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap())
+            .collect()
+    });
+    // In the order of the keys, whichever thread ran them.
+    tallies.sort_by_key(|(i, _)| *i);
+    let runs: usize = tallies.iter().map(|(_, t)| t.runs).sum();
+    let bounds_tested: usize = tallies.iter().map(|(_, t)| t.bounds_tested).sum();
+    let failures: Vec<String> = tallies.into_iter().flat_map(|(_, t)| t.failures).collect();
     // The values, and the bounds of the ranges stated.
     assert!(bounds_tested > 0, "no range was stated");
     assert!(

@@ -42,8 +42,6 @@ mod test_data;
 mod text;
 mod xy;
 
-use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-use image::{ColorType, ImageEncoder};
 use plotters::prelude::{IntoDrawingArea, SVGBackend};
 
 use crate::error::Result;
@@ -69,18 +67,27 @@ pub fn render_svg(fig: &Figure) -> Result<String> {
 
 /// Renders `fig` as PNG-encoded bytes (8-bit RGB).
 ///
-/// The image is drawn into memory and encoded there by the `image` crate (the encoder plotters
-/// itself uses), without temporary files: plotters only encodes bitmaps when saving to a path.
+/// The image is drawn into memory and encoded there by the `png` crate, without temporary
+/// files: plotters only encodes bitmaps when saving to a path, and its encoder (the `image`
+/// crate) would compile a JPEG and a BMP codec as well, for 30 s of processor time on every
+/// first build, to call this same encoder.
 pub fn render_png(fig: &Figure) -> Result<Vec<u8>> {
     validate(fig)?;
     let what = figure_what(fig);
     let rgb = draw_bitmap(fig, &what)?;
     let mut png = Vec::new();
-    // Level `Default`, not the encoder's default `Fast`: about 25 ms for a report figure
-    // instead of 5, for files of a third the size.
-    PngEncoder::new_with_quality(&mut png, CompressionType::Default, FilterType::Adaptive)
-        .write_image(&rgb, fig.width, fig.height, ColorType::Rgb8)
-        .ctx(&what)?;
+    let mut encoder = png::Encoder::new(&mut png, fig.width, fig.height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    // Level `Default`, not the fastest: about 25 ms for a report figure instead of 5, for files
+    // of a third the size. Each row's filter is chosen by the heuristic (`Adaptive`), starting
+    // from `Sub`.
+    encoder.set_compression(png::Compression::Default);
+    encoder.set_filter(png::FilterType::Sub);
+    encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    let mut writer = encoder.write_header().ctx(&what)?;
+    writer.write_image_data(&rgb).ctx(&what)?;
+    writer.finish().ctx(&what)?;
     Ok(png)
 }
 
@@ -211,12 +218,46 @@ mod tests {
         assert!(svg.len() < 2_000_000, "SVG is {} bytes", svg.len());
     }
 
-    /// Decodes a PNG of ours, checking the signature first (a decoder may sniff formats).
-    fn decode(png: &[u8]) -> image::RgbImage {
+    /// A decoded 8-bit RGB image.
+    struct Decoded {
+        width: u32,
+        height: u32,
+        rgb: Vec<u8>,
+    }
+
+    impl Decoded {
+        fn dimensions(&self) -> (u32, u32) {
+            (self.width, self.height)
+        }
+
+        fn get_pixel(&self, x: u32, y: u32) -> [u8; 3] {
+            let at = (y as usize * self.width as usize + x as usize) * 3;
+            [self.rgb[at], self.rgb[at + 1], self.rgb[at + 2]]
+        }
+
+        fn into_raw(self) -> Vec<u8> {
+            self.rgb
+        }
+    }
+
+    /// Decodes a PNG of ours, checking the signature and that it is 8-bit RGB.
+    fn decode(png: &[u8]) -> Decoded {
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
-        image::load_from_memory_with_format(png, image::ImageFormat::Png)
-            .expect("our PNG decodes")
-            .to_rgb8()
+        let mut reader = png::Decoder::new(std::io::Cursor::new(png))
+            .read_info()
+            .expect("our PNG decodes");
+        let mut rgb = vec![0; reader.output_buffer_size()];
+        let frame = reader.next_frame(&mut rgb).expect("our PNG decodes");
+        assert_eq!(
+            (frame.color_type, frame.bit_depth),
+            (png::ColorType::Rgb, png::BitDepth::Eight)
+        );
+        rgb.truncate(frame.buffer_size());
+        Decoded {
+            width: frame.width,
+            height: frame.height,
+            rgb,
+        }
     }
 
     /// Position and size of the first SVG `<rect>` filled with `fill`.
@@ -280,8 +321,8 @@ mod tests {
         let svg = render_svg(&fig).unwrap();
         let png = decode(&render_png(&fig).unwrap());
         assert_eq!(png.dimensions(), (400, 300));
-        assert_eq!(png.get_pixel(0, 0).0, [255, 255, 255], "background");
-        assert_eq!(png.get_pixel(399, 299).0, [255, 255, 255], "background");
+        assert_eq!(png.get_pixel(0, 0), [255, 255, 255], "background");
+        assert_eq!(png.get_pixel(399, 299), [255, 255, 255], "background");
         for (fill, rgb) in [("#440154", [68, 1, 84]), ("#FDE725", [253, 231, 37])] {
             let (x, y, w, h) = svg_rect(&svg, fill);
             assert!(w > 4 && h > 4, "cell {fill} is {w} x {h}");
@@ -290,7 +331,7 @@ mod tests {
                 (x + 2, y + 2),
                 (x + w - 2, y + h - 2),
             ] {
-                assert_eq!(png.get_pixel(px, py).0, rgb, "cell {fill} at ({px}, {py})");
+                assert_eq!(png.get_pixel(px, py), rgb, "cell {fill} at ({px}, {py})");
             }
         }
     }

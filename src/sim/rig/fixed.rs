@@ -13,8 +13,8 @@
 //! on every plant of 1 to 6 modes with or without the current (4 to 15 states) with at least the
 //! design's states. Other sizes (plants of 7 to 10 modes), more than [`MAX_CHANNELS`]
 //! measurement channels, and on x86-64 a processor without AVX2, run the loop on slices, about
-//! 1.7 times slower (`cargo bench --bench rig_loop`, `kalman/6modes_14states` against its
-//! `/slices`). Every pair of sizes compiled is a copy of the loop for each recorder: plants up
+//! 1.7 times slower (`cargo bench -p flexlink-benches --bench rig_loop`,
+//! `kalman/6modes_14states` against its `/slices`). Every pair of sizes compiled is a copy of the loop for each recorder: plants up
 //! to 10 modes took a third of the crate's build time.
 
 use super::run::{interrupted_error, Job, LoopEnd, MetricSums, Period, RigRecorder, POLL_EVERY};
