@@ -79,22 +79,6 @@ pub enum Error {
         tries: usize,
     },
 
-    /// A run has more controller steps than a sweep keeps per-thread buffers for.
-    #[error(
-        "{steps:.3e} steps of {step} s per sample; a sweep runs at most {limit} (it keeps \
-         {bytes_per_step} bytes per step and thread): shorten the run or lengthen the step"
-    )]
-    TooManySteps {
-        /// Steps of the run (duration / step, rounded).
-        steps: f64,
-        /// The controller period, s.
-        step: f64,
-        /// Most steps allowed.
-        limit: usize,
-        /// Bytes a sweep keeps per step and thread.
-        bytes_per_step: usize,
-    },
-
     /// The pair (A, B) is not controllable to working precision.
     #[error(
         "the model is not controllable: controllability rank {rank} of {n} \
@@ -182,6 +166,16 @@ pub enum Error {
         /// What went wrong (shown in this error's message, not as its source, so a printer
         /// that walks sources does not repeat it).
         inner: Box<Error>,
+    },
+
+    /// A file an earlier run wrote (`summary.json`, `timeseries.csv`, `samples.csv`) that
+    /// does not read back as flexlink writes it, or a path that is not such a run's directory.
+    #[error("{what}: {detail}")]
+    Input {
+        /// The file (with the record or row and column where there is one).
+        what: String,
+        /// What is wrong with it.
+        detail: String,
     },
 
     /// Output formatting failed (CSV, JSON, plot).

@@ -86,6 +86,19 @@ fn a_rig_sweep_is_reproducible_by_seed_and_its_samples_get_their_own_noise() {
 }
 
 #[test]
+fn a_rig_sample_longer_than_the_old_cap_runs() {
+    // 1300 s at 1e-4 s: 1.3e7 plant steps, beyond the 1.25e7 a rig sample was once limited to
+    // when it kept nine signals a step (936 MB here). It streams them to its metrics now.
+    let mut s = rig("[sweep]\nsamples = 1\n");
+    s.simulation.duration = 1300.0;
+    let out = Plan::new(&s, None, None).unwrap().run(Shard::ALL, None);
+    let r = &out.records[0];
+    assert_eq!(r.error, None);
+    assert_eq!(r.diverged, Some(false));
+    assert!(r.metrics.values().iter().flatten().all(|m| m.is_finite()));
+}
+
+#[test]
 fn a_rig_sample_equals_flexlink_simulate_on_its_scenario() {
     // The sweep shares the design and the plant (or not, with a random sensor key) and keeps
     // no states; `run_scenario` does neither. They must agree bit for bit.

@@ -41,8 +41,9 @@
 //! The design, now with the estimator designed from `[sensors]` and `[estimator]` at the
 //! controller period, is shared when no random key touches `[arm]`, `[motor]`, `[model]`,
 //! `[design]`, `[sensors]`, `[estimator]` or `[simulation]`; the rig's plant, mapped to the
-//! design's coordinates, when besides no random key touches `[plant]`. A rig sample keeps nine
-//! signals (72 bytes per plant step), so its run may have at most 12.5 million plant steps.
+//! design's coordinates, when besides no random key touches `[plant]`. A rig sample streams its
+//! signals to its metrics in blocks, as the paper's loop does: its memory does not grow with its
+//! steps, and its length has no limit.
 //!
 //! # Running
 //!

@@ -22,12 +22,6 @@ pub(crate) const MAX_TABLE_POINTS: usize = 4_000_000;
 /// 100-step scenario on one thread (846 to 850 bytes: the record, its statistics and its
 /// `samples.csv` row); each further drawn value adds 8.
 pub(crate) const BYTES_PER_RECORD: usize = 850;
-/// Most plant steps of one sample of the rig's loop, which keeps nine signals of 8 bytes per
-/// step and thread (the five its metrics read, the measured and estimated four): 900 MB. The
-/// paper's loop keeps none, and has no such limit.
-pub(crate) const MAX_RIG_SAMPLE_STEPS: usize = 12_500_000;
-/// Bytes a rig sample keeps per step and thread.
-const RIG_BYTES_PER_STEP: usize = 72;
 
 /// A shared part of a grid point's samples: computed once, or its error, every sample's.
 pub(super) type Shared<T> = Option<std::result::Result<Arc<T>, Arc<Error>>>;
@@ -112,20 +106,6 @@ impl std::fmt::Debug for Plan {
 /// The name of a law in `samples.csv` and the statistics.
 pub(super) fn law_name(k: LawKind) -> &'static str {
     k.name()
-}
-
-/// Refuses a sample of the rig's loop longer than [`MAX_RIG_SAMPLE_STEPS`].
-pub(super) fn check_rig_steps(s: &Scenario) -> Result<()> {
-    let steps = (s.simulation.duration / s.simulation.step).round();
-    if steps > MAX_RIG_SAMPLE_STEPS as f64 {
-        return Err(Error::TooManySteps {
-            steps,
-            step: s.simulation.step,
-            limit: MAX_RIG_SAMPLE_STEPS,
-            bytes_per_step: RIG_BYTES_PER_STEP,
-        });
-    }
-    Ok(())
 }
 
 /// The reference table of scenario `s`, shared with an earlier grid point's when equal; `None`

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use indicatif::ProgressBar;
 use rayon::prelude::*;
 
-use super::plan::{check_rig_steps, law_name, Plan};
+use super::plan::{law_name, Plan};
 use super::records::SampleRecord;
 use super::shard::Shard;
 use super::streams::{draw, stream};
@@ -142,7 +142,6 @@ impl Plan {
                 None => Arc::new(design_for_run(&s)?),
             };
             if s.is_rig() {
-                check_rig_steps(&s)?;
                 let r = self.run_rig_sample(&s, &design, &point.rig_plant)?;
                 return Ok((r.diverged, r.diverged_at, r.metrics));
             }
