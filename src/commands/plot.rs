@@ -73,7 +73,7 @@ fn planned_samples(summary: &Value, h: f64) -> Result<usize> {
 /// with `k = round(t / h)` (the CSV rounds it to 15 digits), so the figure is drawn at the
 /// times the run had.
 fn read_plot(path: &Path, h: f64, summary: &Value) -> Result<RunPlot> {
-    let bad = |detail: String| Error::Output {
+    let bad = |detail: String| Error::Input {
         what: path.display().to_string(),
         detail,
     };
@@ -135,7 +135,7 @@ fn arm_length(summary: &Value) -> Result<f64> {
         .as_f64()
         .or_else(|| s["arm"]["length"].as_f64())
         .filter(|l| l.is_finite() && *l > 0.0)
-        .ok_or_else(|| Error::Output {
+        .ok_or_else(|| Error::Input {
             what: "summary.json".into(),
             detail: "has no scenario.arm.length, a length > 0 in m (the tip of a rig run is L θ + deflection)".into(),
         })
@@ -144,13 +144,22 @@ fn arm_length(summary: &Value) -> Result<f64> {
 /// `flexlink plot DIR`: reads `DIR/timeseries.csv` and `DIR/summary.json` and writes the run's
 /// figure and page into `DIR` again (only those three files are replaced).
 pub fn plot(dir: &Path) -> Result<Printed> {
+    // The directory itself first, so that a mistyped one is named as such and not as a
+    // missing summary.json inside it.
+    let meta = std::fs::metadata(dir).map_err(|e| Error::io(dir, e))?;
+    if !meta.is_dir() {
+        return Err(Error::Input {
+            what: dir.display().to_string(),
+            detail: "is a file, not a directory: flexlink plot takes the output directory of a run or a sweep (-o of simulate or sweep)".into(),
+        });
+    }
     // A sweep's directory has its manifest; a run's has none.
     if dir.join("shard.json").is_file() {
         return plot_sweep(dir);
     }
     let summary_path = dir.join("summary.json");
     let text = std::fs::read_to_string(&summary_path).map_err(|e| Error::io(&summary_path, e))?;
-    let summary: Value = serde_json::from_str(&text).map_err(|e| Error::Output {
+    let summary: Value = serde_json::from_str(&text).map_err(|e| Error::Input {
         what: summary_path.display().to_string(),
         detail: format!("is not the JSON flexlink simulate writes: {e}"),
     })?;
@@ -174,7 +183,7 @@ fn plot_sweep(dir: &Path) -> Result<Printed> {
     let (meta, records) = crate::study::sweep::merge(&[dir.to_path_buf()])?;
     let summary_path = dir.join("summary.json");
     let text = std::fs::read_to_string(&summary_path).map_err(|e| Error::io(&summary_path, e))?;
-    let summary: Value = serde_json::from_str(&text).map_err(|e| Error::Output {
+    let summary: Value = serde_json::from_str(&text).map_err(|e| Error::Input {
         what: summary_path.display().to_string(),
         detail: format!("is not the JSON flexlink sweep writes: {e}"),
     })?;

@@ -234,14 +234,16 @@ pub fn sweep_with(
         .iter()
         .filter(|r| r.diverged.is_some())
         .map(|r| (r.diverged_at.unwrap_or(duration) / h).round())
-        .sum();
+        // From +0, not `sum`'s -0: no sample ran is "0 steps/s", not "-0".
+        .fold(0.0, |a, b| a + b);
     let mut text = report(&summary, &files);
     let _ =
         write!(
         text,
-        "\n{}{} samples in {:.2} s on {} thread{}: {:.3e} samples/s, {:.3e} closed-loop steps/s",
+        "\n{}{} sample{} in {:.2} s on {} thread{}: {:.3e} samples/s, {:.3e} closed-loop steps/s",
         note,
         ran,
+        if ran == 1 { "" } else { "s" },
         secs,
         rayon::current_num_threads(),
         if rayon::current_num_threads() == 1 { "" } else { "s" },

@@ -279,8 +279,7 @@ impl RunPlot {
                         ),
                         "time t [s]",
                         "u [V]",
-                        vec![Series::step("u, every recorded sample", zt, zu.clone())
-                            .with_color(0)],
+                        vec![Series::step("u, every recorded point", zt, zu.clone()).with_color(0)],
                     )
                     .with_x_range(lo, hi)
                     .with_legend_headroom(&zu),
@@ -326,14 +325,14 @@ impl RunPlot {
         let [t0, t1] = self.times;
         if self.count >= 2 && (t1 - t0 - h).abs() > 1e-9 * h {
             format!(
-                "{} recorded samples, {} s apart (the controller period h is {} s).",
+                "{} recorded points, {} s apart (the controller period h is {} s).",
                 self.count,
                 short(t1 - t0),
                 short(h)
             )
         } else {
             format!(
-                "{} samples, one per controller period h = {} s.",
+                "{} recorded points, one per controller period h = {} s.",
                 self.count,
                 short(h)
             )

@@ -156,6 +156,26 @@ fn plot_of_a_directory_without_a_run_names_the_missing_file() {
 }
 
 #[test]
+fn plot_of_a_missing_directory_or_a_file_names_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no-such-run");
+    let o = flexlink(&["plot".as_ref(), missing.as_os_str()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("no-such-run") && !e.contains("summary.json"),
+        "{e}"
+    );
+
+    let file = dir.path().join("summary.json");
+    std::fs::write(&file, "{}").unwrap();
+    let o = flexlink(&["plot".as_ref(), file.as_os_str()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("is a file, not a directory"), "{e}");
+}
+
+#[test]
 fn plot_names_the_row_and_column_of_a_bad_cell() {
     let dir = tempfile::tempdir().unwrap();
     let f = dir.path().join("s.toml");
@@ -273,4 +293,24 @@ fn a_sweep_writes_its_page_and_plot_draws_it_again() {
     );
     assert_eq!(std::fs::read(out.join("grid.svg")).unwrap(), svg);
     assert_eq!(std::fs::read(out.join("grid.png")).unwrap(), png);
+    let svg = String::from_utf8(svg).unwrap();
+    assert!(
+        svg.contains("control.gain [V], log10 scale"),
+        "three decades: a log axis"
+    );
+
+    // Exactly two decades are drawn on a log axis too.
+    std::fs::write(
+        &f,
+        "[simulation]\nduration = 0.3\n[sweep]\nsamples = 1\n\
+         [sweep.grid]\n\"control.gain\" = [0.001, 0.1]\n",
+    )
+    .unwrap();
+    let two = dir.path().join("two");
+    run(&two, &[]);
+    let svg = std::fs::read_to_string(two.join("grid.svg")).unwrap();
+    assert!(
+        svg.contains("control.gain [V], log10 scale"),
+        "two decades: a log axis"
+    );
 }

@@ -54,7 +54,10 @@ pub(super) fn draw_xy<DB: DrawingBackend>(
         let first_run = all_runs.len();
         match p.kind {
             SeriesKind::Points => {
-                let r = (sz.tick / 6.0).max(2.0) as i32;
+                // A few markers (a grid's values) are read one by one and must show beside
+                // the line through them; a scatter of thousands stays fine-grained.
+                let scale = if p.points.len() <= 50 { 3.0 } else { 6.0 };
+                let r = (sz.tick / scale).max(2.0) as i32;
                 let marks: Vec<(f64, f64)> = p
                     .points
                     .iter()

@@ -145,7 +145,7 @@ fn chattering(laws: &[&str], records: &[SampleRecord]) -> Figure {
     )
     .with_log_y();
     Figure::new("Sweep: chattering against tracking error, per law", vec![panel])
-        .with_caption("Each point is one sample that did not diverge: its integral of |theta_r - theta| and the total variation of the voltage per second, a measure of chattering.")
+        .with_caption("Each point is one sample that did not diverge: its integral of |θ_r − θ| and the total variation of the voltage per second, a measure of chattering.")
         .with_size(1000, 620)
 }
 
@@ -252,12 +252,13 @@ fn grid_figure(meta: &SweepMeta, records: &[SampleRecord]) -> Option<(&'static s
     let value = |g: usize, k: usize| meta.points[g].values[k].as_f64().unwrap_or(f64::NAN);
     if let [(k, xs)] = &numeric[..] {
         let key = &meta.grid_keys[*k];
-        // Positive values over more than two decades are drawn against log10 of the value.
+        // Positive values over two decades or more are drawn against log10 of the value (on a
+        // linear axis, 1e-3 against 1e-1 sits on the axis's left end).
         let log_x = xs.first().is_some_and(|lo| *lo > 0.0)
             && xs
                 .last()
                 .zip(xs.first())
-                .is_some_and(|(hi, lo)| hi / lo > 100.0);
+                .is_some_and(|(hi, lo)| hi / lo >= 100.0);
         let at = |v: f64| if log_x { v.log10() } else { v };
         let x_label = match (log_x, key_unit(key)) {
             (true, Some(u)) => format!("{key} [{u}], log10 scale"),

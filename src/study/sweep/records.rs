@@ -132,7 +132,7 @@ pub(crate) fn read_samples_from(
     meta: &SweepMeta,
 ) -> Result<Vec<SampleRecord>> {
     let mut reader = csv::Reader::from_reader(input);
-    let bad = |line: usize, why: String| Error::Output {
+    let bad = |line: usize, why: String| Error::Input {
         what: format!("{name} (record {line})"),
         detail: why,
     };
