@@ -9,7 +9,7 @@
 //! draws from it, or fails; a failed sink stops the loop within
 //! [`POLL_EVERY`](super::kernel::POLL_EVERY) steps.
 
-use super::kernel::{closed_loop, Recorder};
+use super::kernel::{closed_loop_on, Recorder};
 use super::{sample_count, SimPlant, SimSettings, StreamedRun};
 use crate::control::controller::{ControlOutput, Controller};
 use crate::control::ControlLaw;
@@ -309,19 +309,10 @@ pub(super) fn run_blocks<L: ControlLaw>(
     let n = plant.discrete.ad.nrows();
     let mut acc = MetricAccumulator::new(h, ms)?;
     let mut blocks = Blocks::new(n, st.record_every, false, &mut acc, sink);
-    let reference = *ctl.reference();
     let mut rec = BlockRecorder {
         blocks: &mut blocks,
     };
-    let end = closed_loop(
-        plant,
-        ctl,
-        st,
-        samples,
-        &reference,
-        &mut rec,
-        st.interruptible,
-    )?;
+    let end = closed_loop_on(plant, ctl, st, samples, None, &mut rec)?;
     blocks.finish()?;
     let metrics = acc.finish();
     Ok(end.summary(h, metrics))

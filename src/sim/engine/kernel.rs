@@ -165,6 +165,25 @@ pub(super) fn closed_loop<L: ControlLaw, R: RefSource + ?Sized, K: Recorder>(
     slices(&run, x, ctl, refs, rec)
 }
 
+/// [`closed_loop`] on the reference `table` when there is one (a sweep's samples share it),
+/// else on the controller's own reference evaluated at each step.
+pub(super) fn closed_loop_on<L: ControlLaw, K: Recorder>(
+    plant: &SimPlant,
+    ctl: &mut Controller<L>,
+    st: &SimSettings,
+    samples: usize,
+    table: Option<&super::ReferenceTable>,
+    rec: &mut K,
+) -> Result<LoopEnd> {
+    match table {
+        Some(t) => closed_loop(plant, ctl, st, samples, t.points(), rec, st.interruptible),
+        None => {
+            let reference = *ctl.reference();
+            closed_loop(plant, ctl, st, samples, &reference, rec, st.interruptible)
+        }
+    }
+}
+
 /// What every build of the loop is given besides the controller, the reference and the
 /// recorder.
 struct Run<'a> {

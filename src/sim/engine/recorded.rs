@@ -1,6 +1,6 @@
 //! Runs that keep their signals ([`Run`](super::Run)).
 
-use super::kernel::{closed_loop, Recorder};
+use super::kernel::{closed_loop_on, Recorder};
 use super::{sample_count, ReferenceTable, Run, SimPlant, SimSettings};
 use crate::control::controller::{ControlOutput, Controller};
 use crate::control::ControlLaw;
@@ -67,7 +67,6 @@ pub(super) fn run_recorded<L: ControlLaw>(
         step: h,
         ..Default::default()
     };
-    let reference = *ctl.reference();
     if st.keep_signals {
         let records = samples / every + 1;
         // In u128: a product that overflows usize (a 32-bit target) is a refusal, not a wrap.
@@ -98,26 +97,7 @@ pub(super) fn run_recorded<L: ControlLaw>(
         every,
         keep: st.keep_signals,
     };
-    let end = match table {
-        Some(t) => closed_loop(
-            plant,
-            ctl,
-            st,
-            samples,
-            t.points(),
-            &mut rec,
-            st.interruptible,
-        )?,
-        None => closed_loop(
-            plant,
-            ctl,
-            st,
-            samples,
-            &reference,
-            &mut rec,
-            st.interruptible,
-        )?,
-    };
+    let end = closed_loop_on(plant, ctl, st, samples, table, &mut rec)?;
     out.diverged = end.diverged_at.is_some();
     out.diverged_at = end.diverged_at;
     out.samples = end.samples;

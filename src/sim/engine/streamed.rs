@@ -1,7 +1,7 @@
 //! Runs summarised by their metrics as they proceed
 //! ([`simulate_with_metrics`](super::simulate_with_metrics)).
 
-use super::kernel::{closed_loop, Recorder};
+use super::kernel::{closed_loop_on, Recorder};
 use super::{sample_count, MetricScratch, ReferenceTable, SimPlant, SimSettings, StreamedRun};
 use crate::control::controller::{ControlOutput, Controller};
 use crate::control::ControlLaw;
@@ -48,29 +48,7 @@ pub(super) fn run_streamed<L: ControlLaw>(
     let samples = sample_count(h, st.duration)?;
     let acc = accumulator(scratch, h, ms)?;
     let mut rec = MetricRecorder { acc };
-    let end = match table {
-        Some(t) => closed_loop(
-            plant,
-            ctl,
-            st,
-            samples,
-            t.points(),
-            &mut rec,
-            st.interruptible,
-        )?,
-        None => {
-            let reference = *ctl.reference();
-            closed_loop(
-                plant,
-                ctl,
-                st,
-                samples,
-                &reference,
-                &mut rec,
-                st.interruptible,
-            )?
-        }
-    };
+    let end = closed_loop_on(plant, ctl, st, samples, table, &mut rec)?;
     let metrics = rec.acc.finish();
     Ok(end.summary(h, metrics))
 }
