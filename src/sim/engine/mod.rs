@@ -15,9 +15,10 @@
 //!
 //! # Implementation
 //!
-//! `kernel` is the loop, `zoh` its plant step (shared with the rig's loop); `recorded` keeps a run's signals, `streamed` summarises a run by its
-//! metrics as it proceeds, `block` hands its signals on in blocks of fixed size as it proceeds, `stepper` drives the loop from outside, and `reference` gives it
-//! `theta_r(t_k)`.
+//! `kernel` is the loop, `zoh` its plant step (shared with the rig's loop); `recorded` keeps a
+//! run's signals, `streamed` summarises a run by its metrics as it proceeds, `block` hands its
+//! signals on in blocks of fixed size as it proceeds, `stepper` drives the loop from outside,
+//! and `reference` gives it `theta_r(t_k)`.
 //!
 //! One loop serves every entry point ([`simulate`], [`simulate_with_reference`],
 //! [`simulate_with_metrics`], [`simulate_blocks`], [`Stepper`]): on x86-64 with AVX2 (and on

@@ -14,8 +14,8 @@
 //! design's states. Other sizes (plants of 7 to 10 modes), more than [`MAX_CHANNELS`]
 //! measurement channels, and on x86-64 a processor without AVX2, run the loop on slices, about
 //! 1.7 times slower (`cargo bench -p flexlink-benches --bench rig_loop`,
-//! `kalman/6modes_14states` against its `/slices`). Every pair of sizes compiled is a copy of the loop for each recorder: plants up
-//! to 10 modes took a third of the crate's build time.
+//! `kalman/6modes_14states` against its `/slices`). Every pair of sizes compiled is a copy of
+//! the loop for each recorder: plants up to 10 modes took a third of the crate's build time.
 
 use super::run::{interrupted_error, Job, LoopEnd, MetricSums, Period, RigRecorder, POLL_EVERY};
 use crate::control::estimator::{Estimator, Measurement, ObserverKernel, MAX_CHANNELS};

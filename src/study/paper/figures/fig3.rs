@@ -71,7 +71,7 @@ pub(super) fn panels(st: &Study) -> Result<Figure> {
     .with_columns(2)
     .with_size(1400, 1150)
     .with_caption(format!(
-        "scenarios/{}; right: every sample of a {} ms window, where the switching is visible.",
+        "scenarios/{}; right: every controller period of a {} ms window, where the switching is visible.",
         SCENARIOS.join(", "),
         short(ZOOM_LENGTH * 1e3)
     )))

@@ -90,7 +90,7 @@ const PAPER_FIGURES: Part = Part {
     heading: "Figures 2-6",
     intro: || {
         vec![format!(
-            "Each figure is one or more scenario files under scenarios/, embedded in the binary: `flexlink simulate scenarios/fig5.toml` reproduces the run behind Fig. 5. The zoom panels show every sample of a {} ms window from t = {} s, where the switching that the full-scale panels draw as a band becomes visible.",
+            "Each figure is one or more scenario files under scenarios/, embedded in the binary: `flexlink simulate scenarios/fig5.toml` reproduces the run behind Fig. 5. The zoom panels show every controller period of a {} ms window from t = {} s, where the switching that the full-scale panels draw as a band becomes visible.",
             short(ZOOM_LENGTH * 1e3),
             short(ZOOM_START)
         )]

@@ -45,7 +45,12 @@ pub(super) fn u_panels(r: &StudyRun, label: &str, color: usize) -> (Panel, Panel
         ),
         "time t [s]",
         "u [V]",
-        vec![Series::step(format!("u ({label}), every sample"), zt, zu.clone()).with_color(color)],
+        vec![Series::step(
+            format!("u ({label}), every controller period"),
+            zt,
+            zu.clone(),
+        )
+        .with_color(color)],
     )
     .with_x_range(ZOOM_START, ZOOM_START + ZOOM_LENGTH)
     .with_legend_headroom(&zu);
